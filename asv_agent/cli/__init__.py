@@ -1,0 +1,1 @@
+"""Command line: argument parsing only; each subcommand calls one function of the package."""

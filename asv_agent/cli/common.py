@@ -1,0 +1,43 @@
+"""Arguments shared by several subcommands."""
+
+from __future__ import annotations
+
+import argparse
+
+from asv_agent.errors import InputError
+from asv_agent.lake.scenario import Scenario
+
+
+def add_scenario_arguments(parser: argparse.ArgumentParser, default: str | None = None) -> None:
+    group = parser.add_argument_group("scenario (one of)")
+    group.add_argument(
+        "--scenario",
+        default=default,
+        help="a built-in scenario (ypacarai-homogeneous, ypacarai-nonhomogeneous) or a YAML file",
+    )
+    group.add_argument("--grid-csv", help="a 0/1 CSV grid, row 0 north, instead of --scenario")
+    group.add_argument("--importance-csv", help="a 0–255 importance CSV for --grid-csv")
+
+
+def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
+    from asv_agent.lake.scenario import load_csv_scenario, load_scenario
+
+    if args.grid_csv:
+        return load_csv_scenario(args.grid_csv, args.importance_csv)
+    if args.importance_csv:
+        raise InputError("--importance-csv", "needs --grid-csv")
+    if not args.scenario:
+        raise InputError("--scenario", "give --scenario NAME|FILE or --grid-csv FILE")
+    return load_scenario(args.scenario)
+
+
+def write_text(path: str, text: str) -> None:
+    """Writes a whole output file at once, through a temporary file, so none is left half done."""
+    import os
+    from pathlib import Path
+
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = target.with_name(f".{target.name}.tmp")
+    temporary.write_text(text)
+    os.replace(temporary, target)
