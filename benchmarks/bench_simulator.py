@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from asv_agent.lake.scenario import load_scenario
+from asv_agent.lake.catalog import load_scenario
 from asv_agent.patrol.batch import BatchedPatrol, start_cells
 from asv_agent.patrol.env import ASVPatrolEnv
 from benchmarks.naive_model import NaivePatrol

@@ -20,7 +20,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, default: str | None 
 
 
 def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
-    from asv_agent.lake.scenario import load_csv_scenario, load_scenario
+    from asv_agent.lake.catalog import load_csv_scenario, load_scenario
 
     if args.grid_csv:
         return load_csv_scenario(args.grid_csv, args.importance_csv)

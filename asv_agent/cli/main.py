@@ -19,6 +19,7 @@ from asv_agent.errors import EXIT_BAD_INPUT, InputError
 COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.map_cmd",
     "asv_agent.cli.evaluate_cmd",
+    "asv_agent.cli.benchmark_cmd",
 )
 
 

@@ -4,9 +4,9 @@ The names below are the layer's public API; docs/lake.md describes the rules beh
 """
 
 from asv_agent.lake.catalog import (
+    build_scenario,
     builtin_scenario,
     builtin_scenario_names,
-    build_scenario,
     default_csv_georeference,
     load_csv_scenario,
     load_scenario,

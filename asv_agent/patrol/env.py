@@ -43,13 +43,14 @@ class ASVPatrolEnv(gym.Env):
         render_mode: str | None = None,
     ) -> None:
         if scenario is None:
-            from asv_agent.lake.scenario import load_scenario
+            from asv_agent.lake.catalog import load_scenario
 
             scenario = load_scenario("ypacarai-nonhomogeneous")
         self.scenario = scenario
         self.render_mode = render_mode
         self._batch = BatchedPatrol(scenario, n_episodes=1, state_format=state_format)
         self._visitable_cells = np.flatnonzero(scenario.grid.visitable.ravel())
+        self._action_masks = self._batch.legal.astype(np.int8)  # per cell, copied out per step
         n_rows, n_cols = scenario.grid.shape
         if state_format == "position":
             self.observation_space = spaces.Box(
@@ -89,11 +90,10 @@ class ASVPatrolEnv(gym.Env):
         return states[0], float(rewards[0]), False, truncated, info
 
     def _info(self) -> dict[str, Any]:
-        n_cols = self.scenario.grid.shape[1]
         cell = int(self._batch.cells[0])
         return {
-            "action_mask": self._batch.legal_actions()[0].astype(np.int8),
-            "cell": divmod(cell, n_cols),
+            "action_mask": self._action_masks[cell].copy(),
+            "cell": divmod(cell, self.scenario.grid.shape[1]),
             "step": self._batch.step_count,
         }
 

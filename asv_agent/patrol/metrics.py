@@ -50,62 +50,71 @@ def importance_weights(scenario: Scenario) -> np.ndarray:
 def episode_metrics(
     scenario: Scenario, trajectories: np.ndarray, rewards: np.ndarray | None = None
 ) -> EpisodeMetrics:
-    """Metrics of N episodes from their trajectories, shape (N, T + 1) of flat cells."""
-    trajectories = np.atleast_2d(np.asarray(trajectories, dtype=np.intp))
+    """Metrics of N episodes from their trajectories, shape (N, T + 1) of flat cells.
+
+    Vectorised over visits, with no loop over time: each visit at t ≥ 1 closes one gap
+    `t − previous visit` (the previous visit is 0 before the first, the SPEC's convention),
+    and a gap of g steps adds g(g − 1)/2 to the cell's summed idleness.
+    """
+    trajectories = np.atleast_2d(np.asarray(trajectories, dtype=np.int64))
     n_episodes, n_points = trajectories.shape
     n_steps = n_points - 1
     visitable = scenario.grid.visitable.ravel()
     n_cells = visitable.size
     w = importance_weights(scenario)
     importance0 = scenario.importance.ravel().astype(np.float64)
-    episodes = np.arange(n_episodes)
 
-    # "Last visit" is 0 before the first, so idleness starts at 0 for every cell.
-    last_visit = np.zeros((n_episodes, n_cells), dtype=np.int64)
-    n_gaps = np.zeros((n_episodes, n_cells), dtype=np.int64)
-    visit_counts = np.zeros((n_episodes, n_cells), dtype=np.int64)
-    visit_counts[episodes, trajectories[:, 0]] = 1
-    weighted_last_sum = np.zeros(n_episodes)  # Σ_c w(c) · last visit of c
-    weighted_idleness_sum = np.zeros(n_episodes)
-    worst = np.zeros(n_episodes, dtype=np.int64)
-    w_total = w[visitable].sum()
-    w_positive = w > 0
+    # Every visit as (episode-cell key, time), sorted by key then time: a visit's previous
+    # visit of the same cell is the element before it, when that has the same key.
+    times = np.broadcast_to(np.arange(n_points), trajectories.shape).ravel()
+    keys = (trajectories + n_cells * np.arange(n_episodes)[:, None]).ravel()
+    order = np.argsort(keys * n_points + times, kind="stable")
+    keys, times = keys[order], times[order]
+    same_cell = np.concatenate([[False], keys[1:] == keys[:-1]])
+    previous = np.where(same_cell, np.concatenate([[0], times[:-1]]), 0)
+    closes_gap = times > 0  # the start cell's visit at t = 0 opens no gap
+    gap = (times - previous)[closes_gap]
+    gap_keys = keys[closes_gap]
+    gap_w = w[gap_keys % n_cells]
 
-    for t in range(1, n_steps + 1):
-        cells = trajectories[:, t]
-        previous = last_visit[episodes, cells]
-        # The idleness of a cell peaks just before it is visited again.
-        peak = np.where(w_positive[cells], t - 1 - previous, 0)
-        np.maximum(worst, peak, out=worst)
-        weighted_last_sum += w[cells] * (t - previous)
-        last_visit[episodes, cells] = t
-        n_gaps[episodes, cells] += 1
-        visit_counts[episodes, cells] += 1
-        weighted_idleness_sum += t * w_total - weighted_last_sum
+    size = n_episodes * n_cells
+    n_gaps = np.bincount(gap_keys, minlength=size).reshape(n_episodes, n_cells)
+    visit_counts = np.bincount(keys, minlength=size).reshape(n_episodes, n_cells)
+    is_last = np.concatenate([keys[1:] != keys[:-1], [True]])
+    last_visit = np.zeros(size, dtype=np.int64)
+    last_visit[keys[is_last]] = times[is_last]
+    last_visit = last_visit.reshape(n_episodes, n_cells)
 
-    final_idleness = np.where(w_positive & visitable, n_steps - last_visit, 0)
-    worst = np.maximum(worst, final_idleness.max(axis=1))
+    # Idleness: the gaps closed by visits, then the tail from the last visit to T.
+    tail = n_steps - last_visit
+    idleness_gaps = np.bincount(
+        gap_keys // n_cells, weights=gap_w * gap * (gap - 1) / 2, minlength=n_episodes
+    )
+    idleness_tail = (w * tail * (tail + 1) / 2).sum(axis=1)
+    avg_idleness = (idleness_gaps + idleness_tail) / (max(n_steps, 1) * visitable.sum())
 
-    visited = visit_counts > 0
-    coverage = (importance0 * visited).sum(axis=1) / importance0[visitable].sum()
+    # Worst idleness: just before a visit (gap − 1), or at the end (tail), where w > 0.
+    worst = np.zeros(n_episodes)
+    peaks = np.where(gap_w > 0, gap - 1, 0)
+    np.maximum.at(worst, gap_keys // n_cells, peaks)
+    worst = np.maximum(worst, np.where(w > 0, tail, 0).max(axis=1))
+
+    coverage = (importance0 * (visit_counts > 0)).sum(axis=1) / importance0[visitable].sum()
 
     # μ(c): the gaps telescope from t = 0 to the last visit, one gap per visit at t ≥ 1.
     has_gap = n_gaps > 0
     mean_gap = np.divide(last_visit, n_gaps, out=np.zeros(last_visit.shape), where=has_gap)
     n_with_gap = has_gap.sum(axis=1)
+    defined = n_with_gap > 0
     t_mean = np.divide(
-        (mean_gap * w * has_gap).sum(axis=1),
-        n_with_gap,
-        out=np.full(n_episodes, np.nan),
-        where=n_with_gap > 0,
-    )
+        (mean_gap * w * has_gap).sum(axis=1), n_with_gap, out=np.full(n_episodes, np.nan),
+        where=defined,
+    )  # fmt: skip
     deviation = np.where(has_gap, (mean_gap - t_mean[:, None] * w) ** 2, 0.0)
     h_mean = np.sqrt(
-        np.divide(
-            deviation.sum(axis=1), n_with_gap, out=np.full(n_episodes, np.nan), where=n_with_gap > 0
-        )
-    )
-    avg_idleness = weighted_idleness_sum / (max(n_steps, 1) * visitable.sum())
+        np.divide(deviation.sum(axis=1), n_with_gap, out=np.full(n_episodes, np.nan),
+                  where=defined)
+    )  # fmt: skip
     return EpisodeMetrics(
         coverage=coverage,
         t_mean=t_mean,
@@ -113,7 +122,7 @@ def episode_metrics(
         t_eff=t_mean / coverage,
         h_eff=h_mean / coverage,
         avg_idleness=avg_idleness,
-        worst_idleness=worst.astype(np.float64),
+        worst_idleness=worst,
         reward=np.zeros(n_episodes) if rewards is None else np.asarray(rewards, np.float64),
         visit_counts=visit_counts,
     )

@@ -1,0 +1,75 @@
+"""Heat maps of episodes on the lake, like the paper's Figs. 28–29.
+
+For each policy: the visit counts of every cell over all episodes, and R at the end of its best
+episode (highest reward). Drawn in the grid's projected kilometres with the shoreline on top.
+Needs matplotlib (the `research` extra).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from asv_agent.evaluation.runner import EvaluationResult
+from asv_agent.lake.scenario import Scenario
+from asv_agent.lake.shoreline import to_grid_crs
+from asv_agent.report.lake_map import draw_outline
+
+LAND_RGB = (0.80, 0.84, 0.76)
+
+
+def draw_cell_values(axes, scenario: Scenario, values: np.ndarray, cmap: str, vmax: float):
+    """Cells coloured by `values` (H, W), land masked, the shoreline drawn over them."""
+    grid = scenario.grid
+    west, south, east, north = (v / 1000.0 for v in grid.bounds_xy)
+    masked = np.ma.masked_where(~grid.visitable, values.astype(float))
+    from matplotlib import colormaps
+
+    colours = colormaps[cmap].with_extremes(bad=LAND_RGB)
+    image = axes.imshow(
+        masked, cmap=colours, vmin=0, vmax=vmax, extent=(west, east, south, north),
+        origin="upper", interpolation="nearest",
+    )  # fmt: skip
+    if scenario.shoreline_lonlat is not None:
+        draw_outline(axes, to_grid_crs(scenario.shoreline_lonlat, grid.georef))
+    axes.set_aspect("equal")
+    axes.set_xticks([])
+    axes.set_yticks([])
+    return image
+
+
+def draw_heatmaps(results: Sequence[EvaluationResult], path: str | Path, kind: str) -> Path:
+    """One panel per policy. `kind` is "visits" (all episodes) or "final-r" (best episode)."""
+    from matplotlib.figure import Figure
+
+    scenario = results[0].scenario
+    shape = scenario.grid.shape
+    panels = []
+    for result in results:
+        if kind == "visits":
+            values = result.metrics.visit_counts.sum(axis=0).reshape(shape)
+        else:
+            best = int(np.argmax(result.metrics.reward))
+            values = result.final_relative_importance[best]
+        panels.append((result.policy_name, values))
+    vmax = max(float(v.max()) for _, v in panels) if kind == "visits" else 255.0
+    figure = Figure(figsize=(2.6 * len(panels) + 1.0, 4.2), layout="constrained")
+    axes_row = figure.subplots(1, len(panels), squeeze=False)[0]
+    image = None
+    for axes, (name, values) in zip(axes_row, panels, strict=True):
+        image = draw_cell_values(
+            axes, scenario, values, "inferno" if kind == "visits" else "viridis", vmax
+        )
+        axes.set_title(name, fontsize="medium")
+    label = (
+        f"visits per cell, {results[0].trajectories.shape[0]} episodes"
+        if kind == "visits"
+        else "R at the end of the best episode"
+    )
+    figure.colorbar(image, ax=list(axes_row), shrink=0.8, label=label)
+    figure.suptitle(scenario.name)
+    path = Path(path)
+    figure.savefig(path, dpi=110)
+    return path
