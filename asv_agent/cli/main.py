@@ -20,6 +20,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.map_cmd",
     "asv_agent.cli.evaluate_cmd",
     "asv_agent.cli.benchmark_cmd",
+    "asv_agent.cli.sim_cmd",
 )
 
 
