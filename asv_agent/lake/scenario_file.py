@@ -27,8 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from asv_agent.config_fields import read_yaml_file
 from asv_agent.errors import InputError
 from asv_agent.lake.importance import DEFAULT_ZONE_LEVEL
 from asv_agent.lake.scenario import PAPER_TABLE5, RewardConfig
@@ -72,7 +71,9 @@ class ScenarioSpec:
 def read_scenario_file(path: str | Path) -> ScenarioSpec:
     """Parse and check a YAML scenario file."""
     path = Path(path)
-    return parse_scenario(_load_yaml(path), str(path), base_dir=path.parent, default_name=path.stem)
+    return parse_scenario(
+        read_yaml_file(path), str(path), base_dir=path.parent, default_name=path.stem
+    )
 
 
 def parse_scenario(
@@ -228,36 +229,3 @@ class _Fields:
     def only_with(self, key: str, needed: str, needed_value: object) -> None:
         if key in self.document and needed_value is None:
             raise self._fail(key, f"only applies together with '{needed}'")
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """A safe loader that refuses a key given twice (plain PyYAML keeps the last silently)."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if isinstance(key, str) and key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} is given twice", key_node.start_mark
-                )
-            if isinstance(key, str):
-                seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-def _load_yaml(path: Path) -> object:
-    source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputError(source, f"cannot read the file ({error.strerror or error})") from None
-    except UnicodeDecodeError:
-        raise InputError(source, "not UTF-8 text") from None
-    try:
-        return yaml.load(text, Loader=_StrictLoader)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(error, "problem", None) or str(error)
-        raise InputError(source, f"not valid YAML: {problem}{where}") from None

@@ -12,14 +12,13 @@ The YAML format (every field optional) is documented in docs/simulator.md.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
 from shapely.geometry import Point, Polygon
 
+from asv_agent.config_fields import FieldReader, read_yaml_file
 from asv_agent.errors import InputError
 from asv_agent.sim.geo import LocalFrame
 from asv_agent.sim.modes import Mode, mode_from_name
@@ -125,14 +124,7 @@ class FaultConfig:
 def load_faults(path: str | Path) -> FaultConfig:
     """Read a fault file; an unreadable file or a bad field raises InputError naming both."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise InputError(source, f"cannot read: {error.strerror or error}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise InputError(source, f"not valid YAML: {error}") from None
+    data = read_yaml_file(path)
     return faults_from_mapping({} if data is None else data, source)
 
 
@@ -187,72 +179,12 @@ def faults_from_mapping(data: Any, source: str) -> FaultConfig:
     return FaultConfig(**values)
 
 
-class _Reader:
-    """Typed field readers that raise InputError(source, problem, field)."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, field_name: str | None, problem: str) -> InputError:
-        return InputError(self.source, problem, field_name)
-
-    def mapping(self, value: Any, name: str | None, allowed: Iterable[str]) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.fail(name, f"must be a mapping, not {type(value).__name__}")
-        allowed = set(allowed)
-        for key in value:
-            if key not in allowed:
-                where = f"{name}.{key}" if name else str(key)
-                raise self.fail(where, f"unknown field (known: {', '.join(sorted(allowed))})")
-        return value
-
-    def sequence(self, value: Any, name: str) -> list[Any]:
-        if not isinstance(value, list):
-            raise self.fail(name, f"must be a list, not {type(value).__name__}")
-        return value
-
-    def required(self, value: Mapping[str, Any], key: str, name: str) -> Any:
-        if key not in value:
-            raise self.fail(f"{name}.{key}", "missing")
-        return value[key]
-
-    def number(
-        self, value: Any, name: str, low: float | None = None, high: float | None = None
-    ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
-            raise self.fail(name, f"must be a number, not {value!r}")
-        if (low is not None and value < low) or (high is not None and value > high):
-            bounds = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-            raise self.fail(name, f"must be within {bounds}, not {value!r}")
-        return float(value)
-
-    def integer(self, value: Any, name: str, low: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(name, f"must be an integer, not {value!r}")
-        if low is not None and value < low:
-            raise self.fail(name, f"must be ≥ {low}, not {value!r}")
-        return value
-
-    def choice(self, value: Any, name: str, choices: tuple[str, ...]) -> str:
-        if value not in choices:
-            raise self.fail(name, f"must be one of {', '.join(choices)}, not {value!r}")
-        return value
-
-    def pair(self, value: Any, name: str) -> list[Any]:
-        if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(name, f"must be a list of two numbers, not {value!r}")
-        return value
+class _Reader(FieldReader):
+    """The generic field readers, plus the fault file's own kinds of value."""
 
     def cell(self, value: Any, name: str) -> tuple[int, int]:
         row, col = self.pair(value, name)
         return self.integer(row, f"{name}[0]", low=0), self.integer(col, f"{name}[1]", low=0)
-
-    def latlon(self, value: Any, name: str) -> tuple[float, float]:
-        lat, lon = self.pair(value, name)
-        return (
-            self.number(lat, f"{name}[0]", low=-90.0, high=90.0),
-            self.number(lon, f"{name}[1]", low=-180.0, high=180.0),
-        )
 
     def window(self, value: Any, name: str) -> Window:
         m = self.mapping(value, name, ("start_s", "duration_s"))
