@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--episodes", f"must be at least 1, got {args.episodes}")
     scenario = scenario_from_arguments(args)
     names = args.policies.split(",") if args.policies else list(BUILTIN_POLICY_NAMES)
-    policies = [make_policy(name) for name in names + list(args.models)]
+    policies = [make_policy(name, scenario) for name in names + list(args.models)]
     results = run_benchmark(
         scenario, policies, args.episodes, args.seed, lambda name: ProgressBar(f"{name:>10}")
     )

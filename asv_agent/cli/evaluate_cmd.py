@@ -18,7 +18,9 @@ def register(subparsers) -> None:
         "T_eff, H_eff, reward, avg_idleness and worst_idleness.",
     )
     add_scenario_arguments(parser)
-    parser.add_argument("--policy", required=True, help="a built-in planner name")
+    parser.add_argument(
+        "--policy", required=True, help="a built-in planner name or a model file (*.pt)"
+    )
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--format", choices=("table", "json", "csv"), default="table")
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise InputError("--episodes", f"must be at least 1, got {args.episodes}")
     scenario = scenario_from_arguments(args)
-    policy = make_policy(args.policy)
+    policy = make_policy(args.policy, scenario)
     progress = ProgressBar(f"{policy.name} on {scenario.name}")
     result = evaluate_policy(scenario, policy, args.episodes, args.seed, progress)
     render = {"table": formats.to_table, "json": formats.to_json, "csv": formats.to_csv}

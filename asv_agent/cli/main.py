@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.evaluate_cmd",
     "asv_agent.cli.benchmark_cmd",
     "asv_agent.cli.sim_cmd",
+    "asv_agent.cli.mission_cmd",
 )
 
 
@@ -30,6 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Onboard patrolling agent for autonomous surface vehicles, and its tools.",
     )
     parser.add_argument("--version", action="version", version=f"asv-agent {__version__}")
+    from asv_agent.cli.mission_cmd import add_dry_run_arguments
+
+    add_dry_run_arguments(parser)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in COMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)
@@ -39,6 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.dry_run and not hasattr(args, "func"):
+        from asv_agent.cli.mission_cmd import run_dry_run
+
+        args.func = run_dry_run
     if not hasattr(args, "func"):
         parser.print_help()
         return EXIT_BAD_INPUT

@@ -553,6 +553,9 @@ class Vehicle:
     def _on_mission_event(self, kind: str, seq: int) -> None:
         if kind == "reached":
             self.reached.append((seq, self.sim_time_s))
+            # The position where it was reached goes first: at a high speed-up the last
+            # streamed position can be a whole cell behind.
+            self._emit(*self.stream(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT))
             self._emit(mavlink.MAVLink_mission_item_reached_message(seq))
             self._statustext(f"Reached waypoint #{seq}", mavlink.MAV_SEVERITY_INFO)
             # A fresh reading at the station, so the sample matches the waypoint.

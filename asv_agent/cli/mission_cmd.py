@@ -1,0 +1,91 @@
+"""`asv-agent run --config FILE` (the boat's service) and `asv-agent --dry-run`."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+import sys
+
+
+def add_dry_run_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group(
+        "dry run",
+        "asv-agent --dry-run runs the real daemon against the simulated autopilot, "
+        "in-process on a free loopback port, through MAVSDK.",
+    )
+    group.add_argument("--dry-run", action="store_true", help="fly a simulated mission")
+    group.add_argument("--steps", type=int, default=300, help="step budget (default 300)")
+    group.add_argument("--speedup", type=float, default=None, help="simulated time × wall time")
+    group.add_argument("--policy", help="planner name or model file (default: the bundled model)")
+    group.add_argument("--scenario", default="ypacarai-nonhomogeneous")
+    group.add_argument("--sim-config", help="a fault-injection YAML for the simulator")
+    group.add_argument("--data-dir", help="where the mission log and samples go (default: new)")
+    group.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    group.add_argument("--seed", type=int, default=0)
+    group.add_argument("--json-logs", action="store_true", help="every event as JSON on stdout")
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="run the onboard mission service (what systemd starts)",
+        description="Connects to the autopilot named in the config, loads the scenario and "
+        "the policy, and patrols: one structlog JSON event per line on stdout.",
+    )
+    parser.add_argument("--config", default="/etc/asv-agent/config.yaml", help="the YAML config")
+    parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning"))
+    parser.set_defaults(func=run_service)
+
+
+def run_service(args: argparse.Namespace) -> int:
+    from asv_agent.logging_setup import configure_logging
+    from asv_agent.mission.config import load_config
+    from asv_agent.mission.service import prepare, run_mission
+
+    configure_logging(args.log_level)
+    prepared = prepare(load_config(args.config))  # every input checked before any I/O
+    summary, _ = asyncio.run(run_mission(prepared))
+    return 0 if summary.stop_reason in ("completed", "SIGTERM", "SIGINT") else 1
+
+
+def run_dry_run(args: argparse.Namespace) -> int:
+    from asv_agent.errors import InputError
+    from asv_agent.logging_setup import configure_logging
+    from asv_agent.mission.dry_run import DEFAULT_SPEEDUP, dry_run
+
+    if args.steps < 1:
+        raise InputError("--steps", f"must be at least 1, got {args.steps}")
+    speedup = DEFAULT_SPEEDUP if args.speedup is None else args.speedup
+    if not (math.isfinite(speedup) and speedup > 0):
+        raise InputError("--speedup", f"must be > 0, got {speedup}")
+    configure_logging(
+        "info" if args.json_logs else "warning", sys.stdout if args.json_logs else sys.stderr
+    )
+    result = asyncio.run(
+        dry_run(
+            steps=args.steps,
+            speedup=speedup,
+            policy=args.policy,
+            scenario=args.scenario,
+            sim_config=args.sim_config,
+            data_dir=args.data_dir,
+            autopilot=args.autopilot,
+            seed=args.seed,
+        )
+    )
+    s = result.summary
+    print(
+        f"dry run: {s.steps} steps with {result.policy} ({s.stop_reason}) in {s.wall_s:.1f} s\n"
+        f"  coverage      {s.coverage:.3f}\n"
+        f"  T_eff         {s.t_eff:.2f}\n"
+        f"  avg_idleness  {s.avg_idleness:.2f}\n"
+        f"  rejections    {s.rejections}\n"
+        f"  fallbacks     {s.fallbacks}\n"
+        f"  samples       {s.samples}\n"
+        f"  alerts        {s.alerts}\n"
+        f"  mission log   {result.log_path}\n"
+        f"  samples db    {result.samples_path}\n"
+        f"  data dir      {result.data_dir}"
+    )
+    return 0

@@ -1,0 +1,1 @@
+"""The onboard mission service: the asyncio decision loop, its config, log and clock."""

@@ -1,0 +1,663 @@
+"""The onboard decision loop: fix → cell → history → policy → waypoint → reached → sample.
+
+The loop is the imperative shell around the pure `decision` module. It owns the vehicle only
+while the vehicle is in AUTO because of it: when an operator takes it out of AUTO the loop
+pauses, and it carries on when AUTO comes back. When every candidate waypoint is rejected, the
+GPS is lost or jumps, or the disk is full, it holds the vehicle, raises an alert, and retries.
+
+Every timing is monotonic. `time_scale` (> 1 only against a sped-up simulator) divides the
+durations that depend on the boat's motion (leg timeout, GPS timeout, back-off); waiting for
+an answer from the autopilot is not scaled.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import structlog
+
+from asv_agent.autopilot.interface import AutopilotLink, FlightMode, Telemetry, UploadResult
+from asv_agent.lake.geofence import Geofence
+from asv_agent.lake.scenario import Scenario
+from asv_agent.mission.clock import MissionClock
+from asv_agent.mission.config import DaemonConfig
+from asv_agent.mission.decision import DecisionRecord, Waypoint, action_name, decide
+from asv_agent.mission.log import MissionLog
+from asv_agent.patrol.actions import transition_tables
+from asv_agent.patrol.history import VisitHistory
+from asv_agent.patrol.metrics import episode_metrics
+from asv_agent.policy.base import Policy
+from asv_agent.sensors.sources import SensorSource
+from asv_agent.sensors.store import Sample, SampleStore, StoreFull
+
+POLL_S = 0.05  # how often the loop looks at telemetry while the boat travels
+SAME_MOMENT_S = 0.005  # readings this close before "reached" came with it
+MAX_SPEED_MPS = 5.0  # faster than any survey boat: a fix that moves faster has jumped
+_log = structlog.get_logger("asv_agent.mission")
+
+
+@dataclass
+class MissionSummary:
+    mission_id: str
+    steps: int
+    coverage: float
+    t_eff: float
+    avg_idleness: float
+    worst_idleness: float
+    rejections: int
+    fallbacks: int
+    samples: int
+    alerts: int
+    stop_reason: str
+    wall_s: float
+    trajectory: list[tuple[int, int]] = field(default_factory=list)
+
+
+class MissionStopped(Exception):
+    """Raised inside the loop when a stop was requested (SIGTERM, end of budget)."""
+
+
+class MissionDaemon:
+    def __init__(
+        self,
+        *,
+        config: DaemonConfig,
+        scenario: Scenario,
+        policy: Policy,
+        link: AutopilotLink,
+        sensors: SensorSource | None,
+        store: SampleStore,
+        log: MissionLog,
+        clock: MissionClock,
+        mission_id: str,
+        time_scale: float = 1.0,
+        on_ready: Callable[[], None] | None = None,
+        on_tick: Callable[[], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.mission = config.mission
+        self.scenario = scenario
+        self.policy = policy
+        self.link = link
+        self.sensors = sensors
+        self.store = store
+        self.log = log
+        self.clock = clock
+        self.mission_id = mission_id
+        self.time_scale = time_scale
+        self._on_ready = on_ready
+        self._on_tick = on_tick or (lambda: None)
+        grid = scenario.grid
+        self.next_cell, self.legal = transition_tables(grid.visitable)
+        self.geofence = Geofence.from_scenario(scenario, self.mission.geofence_margin_m)
+        self.inside_fence = (self.geofence.cells_inside() & grid.visitable).ravel()
+        self.history = VisitHistory(scenario, 1)
+        self.trajectory: list[int] = []
+        self.step = 0
+        self.rejections = 0
+        self.fallbacks = 0
+        self.samples = 0
+        self.alerts = 0
+        self._commanded_mode: FlightMode | None = None
+        self._last_mode = FlightMode.UNKNOWN
+        self._last_good_fix: tuple[float, float, float] | None = None  # lat, lon, monotonic
+        self._reached_at_s = 0.0  # monotonic time the last waypoint was reached
+        self._stop = asyncio.Event()
+        self._stop_reason = "completed"
+        self._started = time.monotonic()
+        self._structlog = _log.bind(mission_id=mission_id)
+
+    # ----------------------------------------------------------------- the mission
+
+    def request_stop(self, reason: str) -> None:
+        """Ask the loop to end cleanly at the next safe point (SIGTERM, SIGINT)."""
+        self._stop_reason = reason
+        self._stop.set()
+
+    async def run(self, resume_cells: list[int] | None = None) -> MissionSummary:
+        """Fly the mission until its step budget, a stop request or a fatal error."""
+        self._event(
+            "start",
+            mission_id=self.mission_id,
+            scenario=self.scenario.name,
+            scenario_hash=self.scenario.hash,
+            policy=self.policy.name,
+            model_card_sha256=getattr(self.policy, "card_sha256", None),
+            steps_budget=self.mission.steps,
+            resumed_from_step=len(resume_cells) - 1 if resume_cells else None,
+            config=_config_record(self.config),
+        )
+        try:
+            await self._wait_until_ready()
+            if self._on_ready:
+                self._on_ready()
+            self._begin(resume_cells)
+            while not self._stop.is_set():
+                if self.mission.end_action != "continue" and self.step >= self.mission.steps:
+                    break
+                await self._one_step()
+            if not self._stop.is_set():
+                await self._end_of_budget()
+        except MissionStopped:
+            pass
+        finally:
+            summary = self._summary()
+            if self._stop_reason != "completed" and self._commanded_mode is FlightMode.AUTO:
+                # A clean stop leaves the boat holding, not driving to a waypoint unattended.
+                await self._command_mode(FlightMode.HOLD, why="daemon stopping")
+            self._event(
+                "stop",
+                reason=self._stop_reason,
+                steps=summary.steps,
+                coverage=summary.coverage,
+                t_eff=summary.t_eff,
+                avg_idleness=summary.avg_idleness,
+                rejections=self.rejections,
+                fallbacks=self.fallbacks,
+                samples=self.samples,
+            )
+        return summary
+
+    async def _wait_until_ready(self) -> None:
+        """Connected, armed and with a position fix: the first decision needs all three."""
+        waits = (
+            ("link", lambda t: t.connected, "waiting for the autopilot's heartbeat"),
+            ("armed", lambda t: t.armed, "waiting for the vehicle to be armed"),
+            ("fix", lambda t: t.has_position_fix, "waiting for a GPS fix"),
+        )
+        for name, ready, message in waits:
+            if not ready(self.link.telemetry):
+                self._alert(f"not_{name}", message)
+                await self._wait_for(ready)
+
+    def _begin(self, resume_cells: list[int] | None) -> None:
+        if resume_cells:
+            # Event-sourced resume: the same visits give the same history.
+            self.history.reset(np.array([resume_cells[0]]))
+            for cell in resume_cells[1:]:
+                self.history.apply(np.array([cell]))
+            self.trajectory = list(resume_cells)
+            self.step = len(resume_cells) - 1
+            start = resume_cells[0]
+        else:
+            start = self._cell_of_fix(self.link.telemetry, fallback=None)
+            self.history.reset(np.array([start]))
+            self.trajectory = [start]
+            self._visit_event(start, reached_by="start")
+        # Planners that follow a cycle find their place on it from the current cell.
+        self.policy.reset(self.scenario, np.array([start]), self.mission.policy_seed)
+
+    async def _one_step(self) -> None:
+        self._on_tick()
+        telemetry = self.link.telemetry
+        self._event("fix", step=self.step, **_fix_record(telemetry))
+        record = decide(
+            self.history,
+            self.policy,
+            self.next_cell,
+            self.legal,
+            self.inside_fence,
+            self.scenario.grid,
+        )
+        self._event(
+            "decision",
+            step=self.step,
+            cell=self._row_col(int(self.history.cell[0])),
+            state_sha256=record.state_sha256,
+            scores=record.scores,
+            ranking=record.ranking,
+            ranked_actions=[action_name(a) for a in record.ranking],
+            candidates=[action_name(w.action) for w in record.candidates],
+            dropped_by_geofence=[action_name(a) for a in record.dropped_by_fence],
+        )
+        chosen = await self._upload_best(record)
+        if chosen is None:
+            await self._hold_and_back_off(record)
+            return
+        waypoint, upload = chosen
+        if not await self._travel(waypoint, upload):
+            return  # the leg was given up (timeout, rejected re-upload): decide again
+        await self._arrive(waypoint)
+
+    async def _upload_best(self, record: DecisionRecord) -> tuple[Waypoint, UploadResult] | None:
+        """Upload the best candidate; on a rejection, fall back to the next one."""
+        for rank, waypoint in enumerate(record.candidates):
+            result = await self._upload(waypoint)
+            if result.accepted:
+                self._retry_s = self.mission.retry_initial_s
+                return waypoint, result
+            self.rejections += 1
+            self._event(
+                "rejection",
+                step=self.step,
+                action=action_name(waypoint.action),
+                rank=rank,
+                reason=result.reason,
+                stage=result.stage,
+            )
+            if rank + 1 < len(record.candidates):
+                self.fallbacks += 1
+                following = record.candidates[rank + 1]
+                self._event(
+                    "fallback",
+                    step=self.step,
+                    rejected=action_name(waypoint.action),
+                    next=action_name(following.action),
+                    next_rank=rank + 1,
+                )
+        return None
+
+    async def _upload(self, waypoint: Waypoint) -> UploadResult:
+        if self._stop.is_set():
+            raise MissionStopped
+        result = await self.link.upload_waypoint(
+            waypoint.lat_deg,
+            waypoint.lon_deg,
+            loiter_s=self.mission.loiter_s,
+            acceptance_radius_m=self.mission.acceptance_radius_m,
+            timeout_s=self.config.autopilot.command_timeout_s,
+        )
+        self._event(
+            "upload",
+            step=self.step,
+            action=action_name(waypoint.action),
+            target=[waypoint.row, waypoint.col],
+            lat_deg=waypoint.lat_deg,
+            lon_deg=waypoint.lon_deg,
+            accepted=result.accepted,
+            reason=result.reason,
+            final_seq=result.final_seq,
+        )
+        if result.accepted:
+            await self._engage_auto()
+        return result
+
+    async def _engage_auto(self) -> None:
+        """Run the uploaded waypoint: AUTO, unless an operator has the vehicle."""
+        mode = self.link.telemetry.flight_mode
+        if mode is FlightMode.AUTO:
+            self._commanded_mode = FlightMode.AUTO
+            return
+        if self._operator_has_vehicle(self.link.telemetry):
+            return
+        await self._command_mode(FlightMode.AUTO, why="waypoint uploaded")
+
+    async def _hold_and_back_off(self, record: DecisionRecord) -> None:
+        """Every candidate was rejected: hold, alert, and try again after a growing pause."""
+        retry_s = getattr(self, "_retry_s", self.mission.retry_initial_s)
+        self._alert(
+            "all_rejected",
+            f"all {len(record.candidates)} waypoints rejected; holding, retry in {retry_s:g} s",
+        )
+        if not self._operator_has_vehicle(self.link.telemetry):
+            await self._command_mode(FlightMode.HOLD, why="all waypoints rejected")
+        await self._sleep(self._scaled(retry_s, floor_s=0.05))
+        self._retry_s = min(retry_s * 2, self.mission.retry_max_s)
+
+    async def _travel(self, waypoint: Waypoint, upload: UploadResult) -> bool:
+        """Wait until the waypoint is reached, handling whatever happens on the way."""
+        self._last_good_fix = None
+        while True:
+            leg_s = self._scaled(self.mission.leg_timeout_s)
+            reach = asyncio.create_task(self._wait_reached(upload.final_seq, leg_s))
+            try:
+                interrupted = await self._watch_leg(reach, upload)
+            finally:
+                reach.cancel()
+            if not interrupted:
+                reached = reach.result()
+                if reached is None:
+                    self._alert(
+                        "leg_timeout", "the waypoint was not reached in time; deciding again"
+                    )
+                    return False
+                self._event(
+                    "reached",
+                    step=self.step,
+                    target=[waypoint.row, waypoint.col],
+                    source=reached.source.value,
+                    distance_m=reached.distance_m,
+                )
+                return True
+            result = await self._upload(waypoint)  # the same leg again, from where it stands
+            if not result.accepted:
+                self.rejections += 1
+                self._event(
+                    "rejection",
+                    step=self.step,
+                    action=action_name(waypoint.action),
+                    rank=0,
+                    reason=result.reason,
+                    stage=result.stage,
+                )
+                return False
+            upload = result
+
+    async def _wait_reached(self, seq: int | None, timeout_s: float):
+        event = await self.link.wait_reached(
+            seq, timeout_s, fallback_distance_m=self.mission.reached_distance_m
+        )
+        # Stamped here, as the link reports it: sensor readings from then on belong to the
+        # waypoint.
+        self._reached_at_s = time.monotonic()
+        return event
+
+    async def _watch_leg(self, reach: asyncio.Task, upload: UploadResult) -> bool:
+        """Watch telemetry until `reach` ends; True if an interruption needs a new upload."""
+        while True:
+            done, _ = await asyncio.wait({reach}, timeout=POLL_S)
+            if self._stop.is_set():
+                raise MissionStopped
+            self._on_tick()
+            telemetry = self.link.telemetry
+            self._note_mode(telemetry)
+            if done and self._position_trusted(telemetry):
+                return False
+            if await self._handle_interruption(telemetry, upload):
+                return True
+
+    async def _handle_interruption(self, telemetry: Telemetry, upload: UploadResult) -> bool:
+        """Wait out a link loss, GPS loss or jump, or an operator; True if the leg must be
+        uploaded again."""
+        if not telemetry.connected:
+            self._alert("link_lost", "no heartbeat from the autopilot; waiting")
+            await self._wait_for(lambda t: t.connected)
+            self._last_good_fix = None  # the boat may have moved while we could not see it
+            self._event("link_restored", step=self.step)
+            return True
+        if self._operator_has_vehicle(telemetry):
+            self._event("pause", step=self.step, mode=telemetry.flight_mode.value)
+            await self._wait_for(lambda t: t.flight_mode is FlightMode.AUTO and t.connected)
+            self._commanded_mode = FlightMode.AUTO
+            self._last_good_fix = None  # the operator may have driven the boat anywhere
+            self._note_mode(self.link.telemetry)
+            self._event("resume", step=self.step)
+            return True
+        if not self._gps_ok(telemetry):
+            self._alert("gps_lost", "no GPS fix; holding until it comes back")
+            await self._command_mode(FlightMode.HOLD, why="GPS lost")
+            await self._wait_for(self._gps_ok)
+            self._event("gps_restored", step=self.step, **_fix_record(self.link.telemetry))
+            return True
+        if not self._position_trusted(telemetry):
+            self._alert("gps_jump", "the position jumped; holding until it settles")
+            await self._command_mode(FlightMode.HOLD, why="GPS jump")
+            await self._wait_for_settled_position()
+            self._event("gps_restored", step=self.step, **_fix_record(self.link.telemetry))
+            return True
+        if telemetry.mission_total is not None and telemetry.mission_total < upload.item_count:
+            # The autopilot lost the mission (a reboot clears it): upload the leg again.
+            self._alert("mission_lost", "the autopilot no longer has the waypoint; uploading again")
+            return True
+        return False
+
+    async def _arrive(self, waypoint: Waypoint) -> None:
+        """The waypoint is reached: visit its cell, sample, commit, then decide again."""
+        cell = self._cell_of_fix(self.link.telemetry, fallback=waypoint.cell)
+        self.step += 1
+        self.history.apply(np.array([cell]))
+        self.trajectory.append(cell)
+        self._visit_event(cell, reached_by=action_name(waypoint.action), target=waypoint.cell)
+        await self._sample(cell)
+
+    async def _sample(self, cell: int) -> None:
+        if self.sensors is None:
+            return
+        since_s = self._reached_at_s - SAME_MOMENT_S
+        values = await self.sensors.read(self.config.sensors.timeout_s, since_s)
+        missing = [name for name in self.sensors.names if name not in values]
+        telemetry = self.link.telemetry
+        stamp = self.clock.stamp()
+        row, col = self._row_col(cell)
+        samples = [
+            Sample(
+                mission_id=self.mission_id,
+                step=self.step,
+                sensor=name,
+                value=value,
+                lat_deg=telemetry.lat_deg,
+                lon_deg=telemetry.lon_deg,
+                row=row,
+                col=col,
+                time_unix_s=stamp.unix_s,
+                time_source=stamp.source,
+                mono_s=stamp.monotonic_s,
+            )
+            for name, value in values.items()
+        ]
+        while True:
+            try:
+                added = self.store.add(samples)
+                break
+            except StoreFull as error:
+                # Keep the samples in memory and the boat still until the store takes them.
+                self._alert("store_full", f"cannot write samples ({error}); holding")
+                if not self._operator_has_vehicle(self.link.telemetry):
+                    await self._command_mode(FlightMode.HOLD, why="data store full")
+                await self._sleep(self._scaled(self.mission.retry_initial_s, floor_s=0.05))
+        self.samples += added
+        self._event(
+            "sample",
+            step=self.step,
+            cell=[row, col],
+            values=values,
+            missing=missing,
+            lat_deg=telemetry.lat_deg,
+            lon_deg=telemetry.lon_deg,
+        )
+
+    async def _end_of_budget(self) -> None:
+        action = self.mission.end_action
+        self._event("budget_done", steps=self.step, end_action=action)
+        if self._operator_has_vehicle(self.link.telemetry):
+            return
+        if action == "hold":
+            await self._command_mode(FlightMode.HOLD, why="step budget done")
+        elif action == "rtl":
+            await self._command_mode(FlightMode.RTL, why="step budget done")
+
+    # ----------------------------------------------------------------- helpers
+
+    def _operator_has_vehicle(self, telemetry: Telemetry) -> bool:
+        """Someone else moved the vehicle out of the mode we put it in."""
+        mode = telemetry.flight_mode
+        return (
+            self._commanded_mode is not None
+            and mode is not FlightMode.UNKNOWN
+            and mode is not self._commanded_mode
+            and telemetry.connected
+        )
+
+    async def _command_mode(self, mode: FlightMode, why: str) -> bool:
+        if self.link.telemetry.flight_mode is mode:
+            self._commanded_mode = mode
+            return True
+        result = await self.link.set_mode(mode, timeout_s=self.config.autopilot.command_timeout_s)
+        if result.accepted:
+            self._commanded_mode = mode
+            # Wait for the heartbeat to show it, so that the old mode is not taken for an
+            # operator's doing.
+            await self.link.wait_telemetry(
+                lambda t: t.flight_mode is mode, self.config.autopilot.command_timeout_s
+            )
+        self._event(
+            "mode_command", mode=mode.value, accepted=result.accepted, reason=result.reason, why=why
+        )
+        self._note_mode(self.link.telemetry)
+        return result.accepted
+
+    def _note_mode(self, telemetry: Telemetry) -> None:
+        mode = telemetry.flight_mode
+        if mode is not self._last_mode and mode is not FlightMode.UNKNOWN:
+            by = "agent" if mode is self._commanded_mode else "operator"
+            self._event(
+                "mode_change",
+                step=self.step,
+                mode=mode.value,
+                previous=self._last_mode.value,
+                by=by,
+                raw=telemetry.flight_mode_raw,
+            )
+            self._last_mode = mode
+
+    def _gps_ok(self, telemetry: Telemetry) -> bool:
+        if not telemetry.has_position_fix or telemetry.position_monotonic_s is None:
+            return False
+        age_s = time.monotonic() - telemetry.position_monotonic_s
+        return age_s <= self._scaled(self.mission.gps_timeout_s)
+
+    def _position_trusted(self, telemetry: Telemetry) -> bool:
+        """False when the fix jumped further than the boat can have moved since the last one."""
+        if telemetry.lat_deg is None:
+            return False
+        now = time.monotonic()
+        last = self._last_good_fix
+        if last is not None:
+            jump_m = _distance_m(last[0], last[1], telemetry.lat_deg, telemetry.lon_deg)
+            limit_m = (
+                self.mission.max_jump_cells * self.scenario.grid.georef.cell_size_m
+                + MAX_SPEED_MPS * (now - last[2]) * self.time_scale
+            )
+            if jump_m > limit_m:
+                return False
+        self._last_good_fix = (telemetry.lat_deg, telemetry.lon_deg, now)
+        return True
+
+    async def _wait_for_settled_position(self) -> None:
+        """After a jump: accept the position once it returns near the last good one, or once
+        it has stayed consistent for the GPS timeout (the jump was the old fix's error)."""
+        settle_s = self._scaled(self.mission.gps_timeout_s, floor_s=0.2)
+        anchor = self.link.telemetry
+        anchor_time = time.monotonic()
+        while True:
+            await self._sleep(POLL_S)
+            t = self.link.telemetry
+            if t.lat_deg is None or not t.has_position_fix:
+                continue
+            if self._position_trusted(t):
+                return
+            drift_m = _distance_m(anchor.lat_deg, anchor.lon_deg, t.lat_deg, t.lon_deg)
+            if drift_m > self.scenario.grid.georef.cell_size_m:
+                anchor, anchor_time = t, time.monotonic()
+            elif time.monotonic() - anchor_time >= settle_s:
+                self._last_good_fix = (t.lat_deg, t.lon_deg, time.monotonic())
+                return
+
+    def _cell_of_fix(self, telemetry: Telemetry, fallback: int | None) -> int:
+        """The visitable cell of a fix; a fix on land or off the grid maps to the nearest
+        visitable cell (or to `fallback`, the cell the boat was sent to)."""
+        grid = self.scenario.grid
+        row, col = grid.georef.cell_of_latlon(telemetry.lat_deg, telemetry.lon_deg)
+        row, col = int(row), int(col)
+        if grid.is_visitable(row, col):
+            return row * grid.shape[1] + col
+        if fallback is not None:
+            return fallback
+        rows, cols = np.nonzero(grid.visitable)
+        nearest = int(np.argmin((rows - row) ** 2 + (cols - col) ** 2))
+        return int(rows[nearest] * grid.shape[1] + cols[nearest])
+
+    def _scaled(self, boat_s: float, floor_s: float = 1.0) -> float:
+        """A duration of the boat's world in wall seconds; never below `floor_s`, because the
+        link's own latencies do not shrink with a simulator's speed-up."""
+        return max(boat_s / self.time_scale, floor_s) if self.time_scale != 1.0 else boat_s
+
+    async def _wait_for(self, predicate: Callable[[Telemetry], bool]) -> Telemetry:
+        while True:
+            if self._stop.is_set():
+                raise MissionStopped
+            self._on_tick()
+            telemetry = await self.link.wait_telemetry(predicate, 0.5)
+            if telemetry is not None:
+                return telemetry
+
+    async def _sleep(self, seconds: float) -> None:
+        try:
+            await asyncio.wait_for(self._stop.wait(), max(seconds, 0.0))
+        except TimeoutError:
+            return
+        raise MissionStopped
+
+    def _alert(self, kind: str, message: str) -> None:
+        self.alerts += 1
+        self._event("alert", step=self.step, kind=kind, message=message, level="warning")
+
+    def _visit_event(self, cell: int, reached_by: str, target: int | None = None) -> None:
+        self._event(
+            "visit",
+            step=self.step,
+            cell=self._row_col(cell),
+            target=None if target is None else self._row_col(target),
+            by=reached_by,
+        )
+
+    def _event(self, event: str, **fields) -> None:
+        """One event: into the mission log (durable), and to the structured log (journald)."""
+        record = self.log.write(event, **fields)
+        level = "warning" if event in ("alert", "rejection") else "info"
+        details = {key: value for key, value in record.items() if key != "event"}
+        getattr(self._structlog, level)(f"mission.{event}", **details)
+
+    def _row_col(self, cell: int) -> list[int]:
+        return list(divmod(int(cell), self.scenario.grid.shape[1]))
+
+    def _summary(self) -> MissionSummary:
+        trajectory = np.array([self.trajectory]) if self.trajectory else None
+        if trajectory is not None and trajectory.shape[1] > 1:
+            metrics = episode_metrics(self.scenario, trajectory)
+            values = {
+                "coverage": float(metrics.coverage[0]),
+                "t_eff": float(metrics.t_eff[0]),
+                "avg_idleness": float(metrics.avg_idleness[0]),
+                "worst_idleness": float(metrics.worst_idleness[0]),
+            }
+        else:
+            values = dict.fromkeys(
+                ("coverage", "t_eff", "avg_idleness", "worst_idleness"), math.nan
+            )
+        n_cols = self.scenario.grid.shape[1]
+        return MissionSummary(
+            mission_id=self.mission_id,
+            steps=self.step,
+            rejections=self.rejections,
+            fallbacks=self.fallbacks,
+            samples=self.samples,
+            alerts=self.alerts,
+            stop_reason=self._stop_reason,
+            wall_s=time.monotonic() - self._started,
+            trajectory=[divmod(c, n_cols) for c in self.trajectory],
+            **values,
+        )
+
+
+def _fix_record(t: Telemetry) -> dict:
+    return {
+        "lat_deg": t.lat_deg,
+        "lon_deg": t.lon_deg,
+        "fix_type": int(t.fix_type),
+        "satellites": t.satellites,
+        "hdop": t.hdop,
+        "mode": t.flight_mode.value,
+        "battery_pct": t.battery_remaining_pct,
+    }
+
+
+def _config_record(config: DaemonConfig) -> dict:
+    from dataclasses import asdict
+
+    record = asdict(config)
+    record["data_dir"] = str(config.data_dir)
+    return record
+
+
+def _distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
+    """Great-circle distance on a sphere (m): plenty for telling a GPS jump from motion."""
+    p1, p2 = math.radians(lat1), math.radians(lat2)
+    dp, dl = p2 - p1, math.radians(lon2 - lon1)
+    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * 6_371_008.8 * math.asin(math.sqrt(min(a, 1.0)))

@@ -1,0 +1,92 @@
+"""`asv-agent --dry-run`: the real daemon path against the simulated autopilot, in-process.
+
+The simulator runs on its own thread and event loop (like a real autopilot, it keeps going
+whatever the daemon does) on a free loopback port; the daemon reaches it through MAVSDK over
+UDP exactly as it reaches a PixHawk over serial.
+"""
+
+from __future__ import annotations
+
+import socket
+import tempfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from asv_agent.mission.config import AutopilotConfig, DaemonConfig, MissionConfig, SensorConfig
+from asv_agent.mission.daemon import MissionSummary
+from asv_agent.mission.service import SAMPLES_DB, prepare, run_mission
+
+DEFAULT_SPEEDUP = 4000.0
+BUNDLED_MODEL = Path(__file__).resolve().parents[2] / "models" / "ddqn-ypacarai-nonhomogeneous.pt"
+FALLBACK_PLANNER = "lookahead"
+
+
+@dataclass(frozen=True)
+class DryRunResult:
+    summary: MissionSummary
+    data_dir: Path
+    log_path: Path
+    samples_path: Path
+    policy: str
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def default_policy() -> str:
+    """The bundled non-homogeneous model when it is there, else the strongest planner."""
+    return str(BUNDLED_MODEL) if BUNDLED_MODEL.exists() else FALLBACK_PLANNER
+
+
+async def dry_run(
+    *,
+    steps: int = 300,
+    speedup: float = DEFAULT_SPEEDUP,
+    policy: str | None = None,
+    scenario: str = "ypacarai-nonhomogeneous",
+    sim_config: str | None = None,
+    data_dir: str | None = None,
+    autopilot: str = "ardupilot",
+    seed: int = 0,
+) -> DryRunResult:
+    from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
+    from asv_agent.sim.config import SimConfig, default_home_deg
+    from asv_agent.sim.faults import FaultConfig, load_faults
+    from asv_agent.sim.modes import Flavour
+
+    port = free_udp_port()
+    directory = Path(data_dir) if data_dir else Path(tempfile.mkdtemp(prefix="asv-agent-dry-run-"))
+    config = DaemonConfig(
+        scenario=scenario,
+        policy=policy or default_policy(),
+        data_dir=directory,
+        autopilot=AutopilotConfig(url=f"udpin://127.0.0.1:{port}", connect_timeout_s=15.0),
+        mission=MissionConfig(steps=steps, policy_seed=seed),
+        sensors=SensorConfig(source="mavlink"),
+        log_fsync=False,  # a simulation; the boat's config keeps fsync on
+    )
+    prepared = prepare(config)  # bad scenario or model: fail before starting anything
+    faults = load_faults(sim_config) if sim_config else FaultConfig()
+    home_lat, home_lon = default_home_deg(prepared.scenario)
+    sim = SimulatedAutopilotThread(
+        SimConfig(
+            autopilot=Flavour(autopilot),
+            endpoints=(loopback_endpoint("udpout", port),),
+            speedup=speedup,
+            home_lat_deg=home_lat,
+            home_lon_deg=home_lon,
+            scenario=prepared.scenario,
+            faults=faults,
+            seed=seed,
+            start_armed=True,
+        )
+    )
+    sim.start()
+    try:
+        summary, log_path = await run_mission(replace(prepared, config=config), time_scale=speedup)
+    finally:
+        sim.stop()
+    return DryRunResult(summary, directory, log_path, directory / SAMPLES_DB, config.policy)

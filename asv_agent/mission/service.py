@@ -1,0 +1,126 @@
+"""Builds the daemon from its config and runs one mission: the boat's main entry point.
+
+Everything from outside is checked before the autopilot is touched: the config, the scenario,
+the model and its card. Then the link is opened, the data directory prepared, and the loop run
+until its budget or a signal. `asv-agent run --config FILE` (the systemd service) and
+`asv-agent --dry-run` both come through `run_mission`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import secrets
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import structlog
+
+from asv_agent.lake.catalog import load_scenario
+from asv_agent.lake.scenario import Scenario
+from asv_agent.mission.clock import MissionClock
+from asv_agent.mission.config import DaemonConfig
+from asv_agent.mission.daemon import MissionDaemon, MissionSummary
+from asv_agent.mission.log import MissionLog
+from asv_agent.policy.base import Policy
+from asv_agent.policy.factory import make_policy
+from asv_agent.sensors.sources import NamedValueSensors
+from asv_agent.sensors.store import SampleStore
+
+_log = structlog.get_logger("asv_agent.service")
+SAMPLES_DB = "samples.sqlite"
+MISSIONS_DIR = "missions"
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """What a mission needs that comes from files, checked before any I/O with the vehicle."""
+
+    config: DaemonConfig
+    scenario: Scenario
+    policy: Policy
+
+
+def prepare(config: DaemonConfig) -> Prepared:
+    """Load the scenario and the policy (raises InputError naming the config field)."""
+    scenario = load_scenario(config.scenario)
+    policy = make_policy(config.policy, scenario)
+    return Prepared(config, scenario, policy)
+
+
+def new_mission_id(clock: MissionClock) -> str:
+    stamp = clock.stamp()
+    when = time.strftime("%Y%m%dT%H%M%S", time.gmtime(stamp.unix_s)) if stamp.unix_s else "noclock"
+    return f"{when}-{secrets.token_hex(3)}"
+
+
+def prepare_data_dir(path: Path) -> Path:
+    """The data directory, not readable by other users (samples and logs are the mission's)."""
+    path.mkdir(parents=True, exist_ok=True, mode=0o750)
+    (path / MISSIONS_DIR).mkdir(exist_ok=True, mode=0o750)
+    with contextlib.suppress(PermissionError):
+        os.chmod(path, 0o750)
+    return path
+
+
+async def run_mission(
+    prepared: Prepared,
+    *,
+    time_scale: float = 1.0,
+    on_ready: Callable[[], None] | None = None,
+    on_tick: Callable[[], None] | None = None,
+    handle_signals: bool = True,
+) -> tuple[MissionSummary, Path]:
+    """Connect, fly one mission, close everything; returns the summary and the log path."""
+    from asv_agent.autopilot.connection import LinkOptions
+    from asv_agent.autopilot.mavsdk_link import MavsdkLink
+    from asv_agent.autopilot.mavsdk_log import forward_mavsdk_logs
+
+    config = prepared.config
+    data_dir = prepare_data_dir(Path(config.data_dir))
+    forward_mavsdk_logs()
+    link = MavsdkLink(LinkOptions(link_timeout_s=config.autopilot.link_lost_after_s))
+    clock = MissionClock(gps_unix_s_at=lambda now: link.telemetry.unix_time_s_at(now))
+    mission_id = new_mission_id(clock)
+    log_path = data_dir / MISSIONS_DIR / f"{mission_id}.jsonl"
+    log = MissionLog(log_path, clock, fsync=config.log_fsync)
+    store = SampleStore(data_dir / SAMPLES_DB)
+    sensors = None
+    loop = asyncio.get_running_loop()
+    daemon: MissionDaemon | None = None
+    try:
+        await link.connect(config.autopilot.url, timeout_s=config.autopilot.connect_timeout_s)
+        if config.sensors.source == "mavlink":
+            sensors = NamedValueSensors(link.named_values(), config.sensors.names)
+        daemon = MissionDaemon(
+            config=config,
+            scenario=prepared.scenario,
+            policy=prepared.policy,
+            link=link,
+            sensors=sensors,
+            store=store,
+            log=log,
+            clock=clock,
+            mission_id=mission_id,
+            time_scale=time_scale,
+            on_ready=on_ready,
+            on_tick=on_tick,
+        )
+        if handle_signals:
+            for signum in (signal.SIGTERM, signal.SIGINT):
+                loop.add_signal_handler(signum, daemon.request_stop, signal.Signals(signum).name)
+        summary = await daemon.run()
+    finally:
+        if handle_signals:
+            for signum in (signal.SIGTERM, signal.SIGINT):
+                loop.remove_signal_handler(signum)
+        if sensors is not None:
+            await sensors.close()
+        await link.close()
+        log.close()
+        store.close()
+    return summary, log_path
