@@ -99,7 +99,7 @@ class MavsdkLink:
         self._autopilot = AutopilotKind.OTHER
         self._url: str | None = None
         self._mavsdk: Mavsdk | None = None
-        self._configuration: Configuration | None = None
+        self._configuration: Configuration | None = None  # lives as long as its Mavsdk
         self._connection: Any = None  # MAVSDK's handle of the open connection
         self._system: System | None = None
         self._system_id = 0
@@ -227,7 +227,8 @@ class MavsdkLink:
         Never raises for the vehicle's answer: a refusal (DENIED, INVALID_ARGUMENT,
         UNSUPPORTED, … any MissionRawResult) or no answer within timeout_s comes back as
         `accepted=False` with the reason. MAVSDK also gives up by itself after about 2.5 s
-        of silence (5 tries), reason TIMEOUT."""
+        of silence (5 tries), reason TIMEOUT. An impossible request (a position outside
+        WGS84, a negative loiter) raises ValueError: that is the caller's bug."""
         telemetry = self._telemetry
         home = _known(telemetry.home_lat_deg, telemetry.home_lon_deg) or _known(
             telemetry.lat_deg, telemetry.lon_deg

@@ -476,6 +476,7 @@ class MissionDaemon:
     async def _command_mode(self, mode: FlightMode, why: str) -> bool:
         if self.link.telemetry.flight_mode is mode:
             self._commanded_mode = mode
+            self._event("mode_command", mode=mode.value, accepted=True, reason="ALREADY", why=why)
             return True
         result = await self.link.set_mode(mode, timeout_s=self.config.autopilot.command_timeout_s)
         if result.accepted:

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import socket
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
+from asv_agent.lake.scenario import Scenario
 from asv_agent.mission.config import AutopilotConfig, DaemonConfig, MissionConfig, SensorConfig
 from asv_agent.mission.daemon import MissionSummary
 from asv_agent.mission.service import SAMPLES_DB, prepare, run_mission
@@ -41,6 +42,58 @@ def default_policy() -> str:
     return str(BUNDLED_MODEL) if BUNDLED_MODEL.exists() else FALLBACK_PLANNER
 
 
+def dry_run_config(
+    *,
+    port: int,
+    steps: int = 300,
+    policy: str | None = None,
+    scenario: str = "ypacarai-nonhomogeneous",
+    data_dir: str | Path | None = None,
+    seed: int = 0,
+) -> DaemonConfig:
+    """The daemon's config for a simulated autopilot sending to 127.0.0.1:`port`."""
+    directory = Path(data_dir) if data_dir else Path(tempfile.mkdtemp(prefix="asv-agent-dry-run-"))
+    return DaemonConfig(
+        scenario=scenario,
+        policy=policy or default_policy(),
+        data_dir=directory,
+        autopilot=AutopilotConfig(url=f"udpin://127.0.0.1:{port}", connect_timeout_s=15.0),
+        mission=MissionConfig(steps=steps, policy_seed=seed),
+        sensors=SensorConfig(source="mavlink"),
+        log_fsync=False,  # a simulation; the boat's config keeps fsync on
+    )
+
+
+def start_simulator(
+    scenario: Scenario,
+    port: int,
+    *,
+    speedup: float = DEFAULT_SPEEDUP,
+    faults=None,
+    autopilot: str = "ardupilot",
+    seed: int = 0,
+):
+    """The simulated autopilot on its own thread, armed, in the middle of the lake."""
+    from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
+    from asv_agent.sim.config import SimConfig, default_home_deg
+    from asv_agent.sim.faults import FaultConfig
+    from asv_agent.sim.modes import Flavour
+
+    home_lat, home_lon = default_home_deg(scenario)
+    config = SimConfig(
+        autopilot=Flavour(autopilot),
+        endpoints=(loopback_endpoint("udpout", port),),
+        speedup=speedup,
+        home_lat_deg=home_lat,
+        home_lon_deg=home_lon,
+        scenario=scenario,
+        faults=faults or FaultConfig(),
+        seed=seed,
+        start_armed=True,
+    )
+    return SimulatedAutopilotThread(config).start()
+
+
 async def dry_run(
     *,
     steps: int = 300,
@@ -52,41 +105,20 @@ async def dry_run(
     autopilot: str = "ardupilot",
     seed: int = 0,
 ) -> DryRunResult:
-    from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
-    from asv_agent.sim.config import SimConfig, default_home_deg
-    from asv_agent.sim.faults import FaultConfig, load_faults
-    from asv_agent.sim.modes import Flavour
+    from asv_agent.sim.faults import load_faults
 
     port = free_udp_port()
-    directory = Path(data_dir) if data_dir else Path(tempfile.mkdtemp(prefix="asv-agent-dry-run-"))
-    config = DaemonConfig(
-        scenario=scenario,
-        policy=policy or default_policy(),
-        data_dir=directory,
-        autopilot=AutopilotConfig(url=f"udpin://127.0.0.1:{port}", connect_timeout_s=15.0),
-        mission=MissionConfig(steps=steps, policy_seed=seed),
-        sensors=SensorConfig(source="mavlink"),
-        log_fsync=False,  # a simulation; the boat's config keeps fsync on
+    config = dry_run_config(
+        port=port, steps=steps, policy=policy, scenario=scenario, data_dir=data_dir, seed=seed
     )
     prepared = prepare(config)  # bad scenario or model: fail before starting anything
-    faults = load_faults(sim_config) if sim_config else FaultConfig()
-    home_lat, home_lon = default_home_deg(prepared.scenario)
-    sim = SimulatedAutopilotThread(
-        SimConfig(
-            autopilot=Flavour(autopilot),
-            endpoints=(loopback_endpoint("udpout", port),),
-            speedup=speedup,
-            home_lat_deg=home_lat,
-            home_lon_deg=home_lon,
-            scenario=prepared.scenario,
-            faults=faults,
-            seed=seed,
-            start_armed=True,
-        )
+    faults = load_faults(sim_config) if sim_config else None
+    sim = start_simulator(
+        prepared.scenario, port, speedup=speedup, faults=faults, autopilot=autopilot, seed=seed
     )
-    sim.start()
     try:
-        summary, log_path = await run_mission(replace(prepared, config=config), time_scale=speedup)
+        summary, log_path = await run_mission(prepared, time_scale=speedup)
     finally:
         sim.stop()
+    directory = Path(config.data_dir)
     return DryRunResult(summary, directory, log_path, directory / SAMPLES_DB, config.policy)

@@ -73,6 +73,7 @@ async def run_mission(
     time_scale: float = 1.0,
     on_ready: Callable[[], None] | None = None,
     on_tick: Callable[[], None] | None = None,
+    on_daemon: Callable[[MissionDaemon], None] | None = None,
     handle_signals: bool = True,
 ) -> tuple[MissionSummary, Path]:
     """Connect, fly one mission, close everything; returns the summary and the log path."""
@@ -110,6 +111,8 @@ async def run_mission(
             on_ready=on_ready,
             on_tick=on_tick,
         )
+        if on_daemon is not None:
+            on_daemon(daemon)
         if handle_signals:
             for signum in (signal.SIGTERM, signal.SIGINT):
                 loop.add_signal_handler(signum, daemon.request_stop, signal.Signals(signum).name)

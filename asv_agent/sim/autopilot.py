@@ -168,6 +168,10 @@ class SimulatedAutopilot:
         """Fall silent both ways from now for duration_s (on the faults' clock)."""
         self.vehicle.drop_link(duration_s)
 
+    def lose_gps(self, duration_s: float) -> None:
+        """Lose the GPS fix from now for duration_s (on the faults' clock)."""
+        self.vehicle.lose_gps(duration_s)
+
     def inject_gps_jump(self, east_m: float, north_m: float, duration_s: float = 10.0) -> None:
         """Offset the reported position from now for duration_s (on the faults' clock)."""
         self.vehicle.inject_gps_jump(east_m, north_m, duration_s)

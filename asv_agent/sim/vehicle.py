@@ -92,6 +92,7 @@ class Vehicle:
         self._reboots = sorted(faults.reboots_at_s)
         self._operator_modes = sorted(faults.operator_modes, key=lambda m: m.at_s)
         self._link_drops: list[Window] = list(faults.link_drops)
+        self._gps_losses: list[Window] = list(faults.gps_loss)
         self._gps_jumps: list[GpsJump] = list(faults.gps_jumps)
         self._silent_until_s = -math.inf  # on the faults' clock: rebooting until then
         self._wall_s = 0.0
@@ -165,7 +166,7 @@ class Vehicle:
     @property
     def gps_lost(self) -> bool:
         t = self.fault_time_s
-        return self.config.faults.gps_lost(t)
+        return any(w.contains(t) for w in self._gps_losses)
 
     def reported_position_deg(self) -> tuple[float, float] | None:
         """The (lat, lon) the GPS reports: noise drawn once per fix, jumps added; None if lost."""
@@ -258,6 +259,10 @@ class Vehicle:
     def drop_link(self, duration_s: float) -> None:
         """Lose the link from now for duration_s on the faults' clock."""
         self._link_drops.append(Window(self.fault_time_s, duration_s))
+
+    def lose_gps(self, duration_s: float) -> None:
+        """No fix and no position from now for duration_s on the faults' clock."""
+        self._gps_losses.append(Window(self.fault_time_s, duration_s))
 
     def inject_gps_jump(self, east_m: float, north_m: float, duration_s: float) -> None:
         """Offset the reported position from now for duration_s on the faults' clock."""

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import make_scenario
 
 from asv_agent.lake.scenario import PatrolParams, RewardConfig
 from asv_agent.patrol.actions import Action, transition_tables
 from asv_agent.patrol.batch import BatchedPatrol
 from asv_agent.patrol.history import VisitHistory, age_cap
+from tests.conftest import make_scenario
 
 
 def test_reset_visits_start_cell_and_leaves_others_at_full_w():

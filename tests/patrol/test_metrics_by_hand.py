@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from conftest import make_scenario
 
 from asv_agent.patrol.actions import Action
 from asv_agent.patrol.batch import BatchedPatrol
 from asv_agent.patrol.metrics import episode_metrics
+from tests.conftest import make_scenario
 
 # Start (0,0); E → (0,1); E → (0,2); E is off the grid: stay on (0,2); SW → (1,1).
 # (1,0) is never visited; (0,0) is visited only at t = 0, so it has no gap.

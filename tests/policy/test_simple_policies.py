@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from conftest import make_scenario
 
 from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.patrol.actions import Action
@@ -10,6 +9,7 @@ from asv_agent.patrol.batch import BatchedPatrol, start_cells
 from asv_agent.policy.base import ILLEGAL_SCORE, Policy, rank_actions
 from asv_agent.policy.lawnmower import LawnmowerPolicy, lawnmower_cycle
 from asv_agent.policy.simple import GreedyPolicy, RandomPolicy
+from tests.conftest import make_scenario
 
 POLICIES = [RandomPolicy, GreedyPolicy, LawnmowerPolicy]
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from sim_helpers import small_scenario
 
 from asv_agent.lake.scenario import Scenario
+from tests.sim.sim_helpers import small_scenario
 
 
 @pytest.fixture

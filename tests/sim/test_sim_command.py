@@ -9,11 +9,11 @@ import sys
 
 import pytest
 from pymavlink import mavutil
-from sim_helpers import free_udp_port
 
 from asv_agent.cli import sim_cmd
 from asv_agent.errors import InputError
 from asv_agent.sim import Endpoint, Flavour
+from tests.sim.sim_helpers import free_udp_port
 
 SCRIPT = """
 import argparse, sys

@@ -11,9 +11,9 @@ import threading
 import time
 
 import pytest
-from sim_helpers import HOME, free_udp_port, mission_at_offsets
 
 from asv_agent.sim import Endpoint, SimConfig, SimulatedAutopilotThread
+from tests.sim.sim_helpers import HOME, free_udp_port, mission_at_offsets
 
 pytest.importorskip("MAVProxy", reason="MAVProxy is not installed")
 

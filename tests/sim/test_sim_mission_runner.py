@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from sim_helpers import HOME, mission_at_offsets
 
 from asv_agent.sim.geo import LocalFrame
 from asv_agent.sim.kinematics import BoatParams, BoatState, step
 from asv_agent.sim.mission import MissionItem, MissionRunner
+from tests.sim.sim_helpers import HOME, mission_at_offsets
 
 FRAME = LocalFrame(*HOME)
 

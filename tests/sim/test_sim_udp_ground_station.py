@@ -7,7 +7,6 @@ import time
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from sim_helpers import GCS_COMPONENT, GCS_SYSTEM, HOME, free_udp_port, mission_at_offsets
 
 from asv_agent.sim import (
     Endpoint,
@@ -17,6 +16,7 @@ from asv_agent.sim import (
     SimulatedAutopilotThread,
 )
 from asv_agent.sim.geo import LocalFrame
+from tests.sim.sim_helpers import GCS_COMPONENT, GCS_SYSTEM, HOME, free_udp_port, mission_at_offsets
 
 TIMEOUT_S = 10.0
 FRAME = LocalFrame(*HOME)

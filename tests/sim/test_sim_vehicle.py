@@ -6,7 +6,13 @@ from dataclasses import replace
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from sim_helpers import (
+
+from asv_agent.sim.config import SimConfig
+from asv_agent.sim.faults import FaultConfig, GpsJump, NoGoCircle, OperatorModeChange, Window
+from asv_agent.sim.geo import LocalFrame, distance_m
+from asv_agent.sim.modes import Flavour, Mode, encode_custom_mode
+from asv_agent.sim.vehicle import Vehicle
+from tests.sim.sim_helpers import (
     GCS_COMPONENT,
     GCS_SYSTEM,
     HOME,
@@ -14,12 +20,6 @@ from sim_helpers import (
     item_int_message,
     mission_at_offsets,
 )
-
-from asv_agent.sim.config import SimConfig
-from asv_agent.sim.faults import FaultConfig, GpsJump, NoGoCircle, OperatorModeChange, Window
-from asv_agent.sim.geo import LocalFrame, distance_m
-from asv_agent.sim.modes import Flavour, Mode, encode_custom_mode
-from asv_agent.sim.vehicle import Vehicle
 
 AUTO, HOLD, GUIDED = 10, 4, 15
 FRAME = LocalFrame(*HOME)

@@ -7,10 +7,10 @@ import random
 import statistics
 
 import pytest
-from sim_helpers import HOME
 
 from asv_agent.sim.geo import LocalFrame
 from asv_agent.sim.water_field import WaterField
+from tests.sim.sim_helpers import HOME
 
 
 def test_field_is_a_deterministic_function_of_seed_and_position(scenario):
