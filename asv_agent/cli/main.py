@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.benchmark_cmd",
     "asv_agent.cli.sim_cmd",
     "asv_agent.cli.mission_cmd",
+    "asv_agent.cli.samples_cmd",
 )
 
 

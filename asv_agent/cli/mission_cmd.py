@@ -35,17 +35,27 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--config", default="/etc/asv-agent/config.yaml", help="the YAML config")
     parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning"))
+    parser.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="only against a simulator running X times faster than real time: divides the "
+        "leg, GPS and back-off timeouts (default 1)",
+    )
     parser.set_defaults(func=run_service)
 
 
 def run_service(args: argparse.Namespace) -> int:
+    from asv_agent.errors import InputError
     from asv_agent.logging_setup import configure_logging
     from asv_agent.mission.config import load_config
     from asv_agent.mission.service import prepare, run_mission
 
     configure_logging(args.log_level)
     prepared = prepare(load_config(args.config))  # every input checked before any I/O
-    summary, _ = asyncio.run(run_mission(prepared))
+    if not (math.isfinite(args.time_scale) and args.time_scale > 0):
+        raise InputError("--time-scale", f"must be > 0, got {args.time_scale}")
+    summary, _ = asyncio.run(run_mission(prepared, time_scale=args.time_scale))
     return 0 if summary.stop_reason in ("completed", "SIGTERM", "SIGINT") else 1
 
 

@@ -136,7 +136,7 @@ class MissionDaemon:
             await self._wait_until_ready()
             if self._on_ready:
                 self._on_ready()
-            self._begin(resume_cells)
+            await self._begin(resume_cells)
             while not self._stop.is_set():
                 if self.mission.end_action != "continue" and self.step >= self.mission.steps:
                     break
@@ -175,7 +175,7 @@ class MissionDaemon:
                 self._alert(f"not_{name}", message)
                 await self._wait_for(ready)
 
-    def _begin(self, resume_cells: list[int] | None) -> None:
+    async def _begin(self, resume_cells: list[int] | None) -> None:
         if resume_cells:
             # Event-sourced resume: the same visits give the same history.
             self.history.reset(np.array([resume_cells[0]]))
@@ -191,6 +191,21 @@ class MissionDaemon:
             self._visit_event(start, reached_by="start")
         # Planners that follow a cycle find their place on it from the current cell.
         self.policy.reset(self.scenario, np.array([start]), self.mission.policy_seed)
+        if resume_cells:
+            await self._recover_step_in_flight()
+
+    async def _recover_step_in_flight(self) -> None:
+        """After a crash the boat may have finished the leg it was on: if it now stands on a
+        neighbour of the last visited cell, that leg counts as the step it was."""
+        last = self.trajectory[-1]
+        here = self._cell_of_fix(self.link.telemetry, fallback=last)
+        moves = self.next_cell[last][self.legal[last]]
+        if here != last and here in moves:
+            action = int(np.flatnonzero((self.next_cell[last] == here) & self.legal[last])[0])
+            row, col = self._row_col(here)
+            lat, lon = self.scenario.grid.georef.cell_centre_latlon(row, col)
+            self._event("in_flight_step", step=self.step, cell=[row, col])
+            await self._arrive(Waypoint(action, here, row, col, float(lat), float(lon)))
 
     async def _one_step(self) -> None:
         self._on_tick()
@@ -397,15 +412,20 @@ class MissionDaemon:
         return False
 
     async def _arrive(self, waypoint: Waypoint) -> None:
-        """The waypoint is reached: visit its cell, sample, commit, then decide again."""
+        """The waypoint is reached: sample and commit, then record the visit, then decide.
+
+        Samples are durable before the visit is on record. A crash in between leaves samples
+        of a step that the resumed daemon completes again, and the store's primary key keeps
+        the first ones: nothing is lost and nothing is duplicated.
+        """
         cell = self._cell_of_fix(self.link.telemetry, fallback=waypoint.cell)
+        await self._sample(cell, self.step + 1)
         self.step += 1
         self.history.apply(np.array([cell]))
         self.trajectory.append(cell)
         self._visit_event(cell, reached_by=action_name(waypoint.action), target=waypoint.cell)
-        await self._sample(cell)
 
-    async def _sample(self, cell: int) -> None:
+    async def _sample(self, cell: int, step: int) -> None:
         if self.sensors is None:
             return
         since_s = self._reached_at_s - SAME_MOMENT_S
@@ -417,7 +437,7 @@ class MissionDaemon:
         samples = [
             Sample(
                 mission_id=self.mission_id,
-                step=self.step,
+                step=step,
                 sensor=name,
                 value=value,
                 lat_deg=telemetry.lat_deg,
@@ -443,10 +463,11 @@ class MissionDaemon:
         self.samples += added
         self._event(
             "sample",
-            step=self.step,
+            step=step,
             cell=[row, col],
             values=values,
             missing=missing,
+            new_rows=added,
             lat_deg=telemetry.lat_deg,
             lon_deg=telemetry.lon_deg,
         )

@@ -26,6 +26,7 @@ from asv_agent.mission.clock import MissionClock
 from asv_agent.mission.config import DaemonConfig
 from asv_agent.mission.daemon import MissionDaemon, MissionSummary
 from asv_agent.mission.log import MissionLog
+from asv_agent.mission.resume import find_unfinished
 from asv_agent.policy.base import Policy
 from asv_agent.policy.factory import make_policy
 from asv_agent.sensors.sources import NamedValueSensors
@@ -86,8 +87,22 @@ async def run_mission(
     forward_mavsdk_logs()
     link = MavsdkLink(LinkOptions(link_timeout_s=config.autopilot.link_lost_after_s))
     clock = MissionClock(gps_unix_s_at=lambda now: link.telemetry.unix_time_s_at(now))
-    mission_id = new_mission_id(clock)
-    log_path = data_dir / MISSIONS_DIR / f"{mission_id}.jsonl"
+    unfinished = None
+    if config.mission.resume:
+        unfinished = find_unfinished(
+            data_dir / MISSIONS_DIR, prepared.scenario, prepared.policy.name
+        )
+    if unfinished is not None:
+        mission_id, log_path = unfinished.mission_id, unfinished.log_path
+        _log.info(
+            "mission.resuming",
+            mission_id=mission_id,
+            steps_done=unfinished.steps_done,
+            problems=unfinished.problems,
+        )
+    else:
+        mission_id = new_mission_id(clock)
+        log_path = data_dir / MISSIONS_DIR / f"{mission_id}.jsonl"
     log = MissionLog(log_path, clock, fsync=config.log_fsync)
     store = SampleStore(data_dir / SAMPLES_DB)
     sensors = None
@@ -116,7 +131,7 @@ async def run_mission(
         if handle_signals:
             for signum in (signal.SIGTERM, signal.SIGINT):
                 loop.add_signal_handler(signum, daemon.request_stop, signal.Signals(signum).name)
-        summary = await daemon.run()
+        summary = await daemon.run(unfinished.cells if unfinished else None)
     finally:
         if handle_signals:
             for signum in (signal.SIGTERM, signal.SIGINT):

@@ -52,6 +52,19 @@ class StoreFull(Exception):
     """The disk under the data directory is full (or the database cannot grow)."""
 
 
+def open_existing(path: str | Path) -> SampleStore:
+    """Open a store that must already exist (for reading it): InputError if it does not."""
+    from asv_agent.errors import InputError
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(str(path), "no samples database here")
+    try:
+        return SampleStore(path)
+    except sqlite3.DatabaseError as error:
+        raise InputError(str(path), f"not a samples database ({error})") from None
+
+
 class SampleStore:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)

@@ -1,5 +1,9 @@
 """The daemon against the simulated autopilot on loopback UDP, through MAVSDK."""
 
+import asyncio
+import hashlib
+import itertools
+
 import numpy as np
 
 from asv_agent.lake.catalog import load_scenario
@@ -33,7 +37,7 @@ async def test_short_mission_flies_its_budget_and_commits_every_sample(tmp_path)
     assert summary.steps == 6 and summary.stop_reason == "completed"
     visits = [tuple(e["cell"]) for e in flight.events("visit")]
     assert len(visits) == 7  # the start, then one per step
-    for (r0, c0), (r1, c1) in zip(visits, visits[1:], strict=False):
+    for (r0, c0), (r1, c1) in itertools.pairwise(visits):
         assert max(abs(r0 - r1), abs(c0 - c1)) == 1  # every leg is one legal move
     store = SampleStore(flight.data_dir / "samples.sqlite")
     rows = store.samples()
@@ -54,11 +58,9 @@ async def test_daemon_history_gives_the_simulators_rgb2_states_byte_for_byte(tmp
     next_cell, _ = transition_tables(SCENARIO.grid.visitable)
     batch = BatchedPatrol(SCENARIO, 1)
     states = [batch.reset(np.array([cells[0]]))[0].copy()]
-    for previous, cell in zip(cells, cells[1:], strict=False):
+    for previous, cell in itertools.pairwise(cells):
         action = int(np.flatnonzero(next_cell[previous] == cell)[0])
         states.append(batch.step(np.array([action]))[0][0].copy())
-    import hashlib
-
     assert [hashlib.sha256(s.tobytes()).hexdigest() for s in states[:-1]] == hashes
     assert np.array_equal(Rgb2Renderer(flight.daemon.history).render()[0], states[-1])
 
@@ -98,8 +100,6 @@ async def test_operator_leaving_auto_pauses_the_agent_until_auto_returns(tmp_pat
         flight.sim_call(flight.sim.sim.set_mode_as_operator, "MANUAL")
         pause = await flight.wait_for("pause")
         uploads_at_pause = len(flight.events("upload"))
-        import asyncio
-
         await asyncio.sleep(1.0)
         assert len(flight.events("upload")) == uploads_at_pause  # no fighting the operator
         flight.sim_call(flight.sim.sim.set_mode_as_operator, "AUTO")
