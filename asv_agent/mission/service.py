@@ -20,6 +20,7 @@ from pathlib import Path
 
 import structlog
 
+from asv_agent.errors import InputError
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.lake.scenario import Scenario
 from asv_agent.mission.clock import MissionClock
@@ -47,9 +48,15 @@ class Prepared:
 
 
 def prepare(config: DaemonConfig) -> Prepared:
-    """Load the scenario and the policy (raises InputError naming the config field)."""
-    scenario = load_scenario(config.scenario)
-    policy = make_policy(config.policy, scenario)
+    """Load the scenario and the policy; a problem names the config file and its field too."""
+    try:
+        scenario = load_scenario(config.scenario)
+    except InputError as error:
+        raise InputError(config.source, error.message, "scenario") from None
+    try:
+        policy = make_policy(config.policy, scenario)
+    except InputError as error:
+        raise InputError(config.source, error.message, "policy") from None
     return Prepared(config, scenario, policy)
 
 
