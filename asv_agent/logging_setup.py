@@ -4,13 +4,26 @@ from __future__ import annotations
 
 import logging
 import sys
-from typing import TextIO
 
 import structlog
 
 
-def configure_logging(level: str = "info", stream: TextIO | None = None) -> None:
-    """Every event as one JSON object on `stream` (stdout by default), at `level` or above."""
+class _CurrentStream:
+    """sys.stdout or sys.stderr as it is at each write, not as it was when configured (tests
+    and tools replace them)."""
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def write(self, text: str) -> int:
+        return getattr(sys, self._name).write(text)
+
+    def flush(self) -> None:
+        getattr(sys, self._name).flush()
+
+
+def configure_logging(level: str = "info", to: str = "stdout") -> None:
+    """Every event as one JSON object on stdout (or stderr), at `level` or above."""
     structlog.configure(
         processors=[
             structlog.contextvars.merge_contextvars,
@@ -22,6 +35,6 @@ def configure_logging(level: str = "info", stream: TextIO | None = None) -> None
         wrapper_class=structlog.make_filtering_bound_logger(
             logging.getLevelNamesMapping()[level.upper()]
         ),
-        logger_factory=structlog.WriteLoggerFactory(stream or sys.stdout),
+        logger_factory=structlog.WriteLoggerFactory(_CurrentStream(to)),
         cache_logger_on_first_use=False,
     )

@@ -113,7 +113,7 @@ def decision_compute(records: list[dict], policy_name: str) -> list[float]:
 def main() -> None:
     from asv_agent.logging_setup import configure_logging
 
-    configure_logging("warning", sys.stderr)  # the simulator's chatter off stdout
+    configure_logging("warning", "stderr")  # the simulator's chatter off stdout
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=150)
     parser.add_argument("--policy", default=None, help="default: the dry run's default")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import math
-import sys
 
 
 def add_dry_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,13 +48,17 @@ def run_service(args: argparse.Namespace) -> int:
     from asv_agent.errors import InputError
     from asv_agent.logging_setup import configure_logging
     from asv_agent.mission.config import load_config
+    from asv_agent.mission.sdnotify import MissionNotifier, SystemdNotifier
     from asv_agent.mission.service import prepare, run_mission
 
     configure_logging(args.log_level)
     prepared = prepare(load_config(args.config))  # every input checked before any I/O
     if not (math.isfinite(args.time_scale) and args.time_scale > 0):
         raise InputError("--time-scale", f"must be > 0, got {args.time_scale}")
-    summary, _ = asyncio.run(run_mission(prepared, time_scale=args.time_scale))
+    with MissionNotifier(SystemdNotifier()) as notifier:  # does nothing outside systemd
+        summary, _ = asyncio.run(
+            run_mission(prepared, time_scale=args.time_scale, **notifier.hooks())
+        )
     return 0 if summary.stop_reason in ("completed", "SIGTERM", "SIGINT") else 1
 
 
@@ -70,7 +73,7 @@ def run_dry_run(args: argparse.Namespace) -> int:
     if not (math.isfinite(speedup) and speedup > 0):
         raise InputError("--speedup", f"must be > 0, got {speedup}")
     configure_logging(
-        "info" if args.json_logs else "warning", sys.stdout if args.json_logs else sys.stderr
+        "info" if args.json_logs else "warning", "stdout" if args.json_logs else "stderr"
     )
     result = asyncio.run(
         dry_run(

@@ -21,7 +21,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import structlog
 
-from asv_agent.autopilot.interface import AutopilotLink, FlightMode, Telemetry, UploadResult
+from asv_agent.autopilot.interface import (
+    AutopilotLink,
+    FlightMode,
+    ReachSource,
+    Telemetry,
+    UploadResult,
+)
 from asv_agent.lake.geofence import Geofence
 from asv_agent.lake.scenario import Scenario
 from asv_agent.mission.clock import MissionClock
@@ -331,6 +337,10 @@ class MissionDaemon:
                         "leg_timeout", "the waypoint was not reached in time; deciding again"
                     )
                     return False
+                if reached.source is ReachSource.DISTANCE and self.mission.loiter_s > 0:
+                    # Our GPS fallback fires on arrival; the vehicle's loiter is still running.
+                    await self._sleep(self._scaled(self.mission.loiter_s, floor_s=0.0))
+                    self._reached_at_s = time.monotonic()
                 self._event(
                     "reached",
                     step=self.step,

@@ -21,14 +21,21 @@ to the cell just left are not expanded (they reach a cell whose W is δ) unless 
 legal.
 
 Defaults, from `benchmarks/bench_planners.py` (20 paired episodes of 300 steps on both
-Ypacaraí scenarios, see `benchmarks/results/planners.json`): the reward grows with depth up
-to 5 and then flattens (within 0.1 % of an upper bound on the homogeneous lake), while the
-tree, and the time per decision, grows about 6-fold per level. Depth 5 takes about 1–2 ms
-per decision for one episode; depth 6 about 10 ms, with a p99 that comes near the 50 ms
-budget on a busy 2-core machine for no measurable gain. Discount and leaf weight change the
-figures by less than their episode-to-episode noise; an idleness weight of 1e-3 raises the
-reward a little and lowers average idleness by 3–4 %, at the cost of a higher T_eff (which
-rewards returning soon to recently visited cells; see the report).
+Ypacaraí scenarios; figures in `benchmarks/results/planners.json`):
+
+- depth 5: the reward rises with depth (homogeneous 1363 at depth 1 to 1369 at depth 5, of a
+  bound of 1371; non-homogeneous 716 to 722, of 727) and gains under 1 more at depth 6. Each
+  level multiplies the tree by about 6.4: at depth 5 a decision for one episode takes ~1 ms
+  (p99 ~5 ms), at depth 6 ~20 ms with a p99 of 40–70 ms on a shared 2-core machine, over
+  the 50 ms budget (its trees, 3.5 MB each, no longer all fit the cache either).
+- discount 0.95 and leaf weight 1: 0.9–0.99 and 0.5–1 differ by less than one reward point,
+  and 1.5 starts to lose; the leaf value adds about 1 point at depth 5 for ~0.8 ms.
+- idleness weight 1e-3: a tie-break in practice (at most 0.3 reward units per step). It
+  lowers avg_idleness by 4 % on both lakes and worst_idleness by 22 steps on the homogeneous
+  one, with no loss of reward. It raises T_eff (113 → 127 homogeneous): T_eff's mean gap,
+  counted from t = 0, is lowest when the second visits go to the cells first visited last,
+  which is what the reward alone does by following its own wake; preferring the cells that
+  have waited longest is what a cyclic patrol does (the tour: T_eff 132, avg_idleness 73).
 """
 
 from __future__ import annotations
@@ -49,7 +56,7 @@ DEFAULT_DEPTH = 5
 DEFAULT_DISCOUNT = 0.95
 DEFAULT_LEAF_WEIGHT = 1.0
 DEFAULT_IDLENESS_WEIGHT = 1e-3  # reward units per step of idleness of the cell reached
-# Memory for cached trees: at depth 5 a tree takes ~0.3 MB, so a 184-cell lake needs ~55 MB.
+# Memory for cached trees: at depth 5 a tree takes ~0.5 MB, so a 184-cell lake needs ~100 MB.
 TREE_CACHE_BYTES = 128 * 2**20
 
 

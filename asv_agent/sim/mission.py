@@ -170,9 +170,14 @@ class MissionRunner:
                 if distance_m(position, target) > radius:
                     return Steering(target, self._speed_mps), events
                 self._arrived_at_s = sim_time_s
-                events.append(("reached", item.seq))
+                if item.command == NAV_LOITER_UNLIM:
+                    events.append(("reached", item.seq))  # it never completes
             if not self._hold_done(item, sim_time_s):
                 return Steering(target, self._speed_mps), events
+            # As ArduPilot's AP_Mission and PX4 do: an item is reported reached when it is
+            # complete, after its hold or loiter time.
+            if item.command != NAV_LOITER_UNLIM:
+                events.append(("reached", item.seq))
             self._advance(events)
         return Steering(self._last_target, self._speed_mps), events
 

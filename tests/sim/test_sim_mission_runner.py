@@ -35,14 +35,16 @@ def test_runner_reaches_every_waypoint_once_in_order_after_the_home_item():
     assert runner.finished
 
 
-def test_loiter_time_holds_the_boat_before_the_next_item():
+def test_loiter_time_holds_the_boat_and_is_reached_when_it_completes():
     items = list(mission_at_offsets([(50, 0), (50, 50)]))
     items[1] = replace(items[1], command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=120.0)
     runner = MissionRunner(tuple(items), 1, FRAME.to_local, acceptance_radius_m=5.0)
     events, _ = fly(runner)
     reached = {seq: t for kind, seq, t in events if kind == "reached"}
     became_current = {seq: t for kind, seq, t in events if kind == "current"}
-    assert became_current[2] - reached[1] >= 120.0
+    # 50 m at no more than 2.5 m/s, then the 120 s loiter, then MISSION_ITEM_REACHED.
+    assert reached[1] >= 50.0 / 2.5 + 120.0
+    assert became_current[2] >= reached[1]
 
 
 def test_waypoint_param2_sets_its_own_acceptance_radius():

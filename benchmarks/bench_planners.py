@@ -1,0 +1,214 @@
+"""Quality and speed of the non-learned planners on the built-in Ypacaraí scenarios.
+
+For every planner in `asv_agent.policy` (those not written yet are skipped): the metrics of the
+paired 20-episode evaluation, its wall time, and the time of one decision for one episode
+(N = 1, as the onboard daemon calls it; a fresh policy, so tree building counts), median and
+p99. Then the same for the lookahead at each depth 1…max-depth, and at its default depth for
+a few idleness weights, discounts and leaf weights. Prints markdown tables and writes the
+figures as JSON.
+
+The reward bound is what no policy can beat: each step earns at most the reward of the
+highest R_abs still to be had (W ≤ 1), and each visit lowers R_abs by 51, so an episode earns
+at most the sum of its `episode_steps` best visits, start cell excluded.
+
+    python benchmarks/bench_planners.py [--episodes 20] [--max-depth 6] [--timing-episodes 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from asv_agent.evaluation.runner import evaluate_policy
+from asv_agent.lake.scenario import Scenario, load_scenario
+from asv_agent.patrol.batch import BatchedPatrol, start_cells
+from asv_agent.policy.base import Policy
+
+SCENARIOS = ("ypacarai-homogeneous", "ypacarai-nonhomogeneous")
+PLANNERS = (  # (module, class) in asv_agent.policy
+    ("simple", "RandomPolicy"),
+    ("simple", "GreedyPolicy"),
+    ("lawnmower", "LawnmowerPolicy"),
+    ("tour", "TourPolicy"),
+    ("lookahead", "LookaheadPolicy"),
+)
+IDLENESS_WEIGHTS = (0.0, 1e-3, 1e-2)
+DISCOUNTS_AND_LEAF_WEIGHTS = ((0.9, 1.0), (0.99, 1.0), (0.95, 0.0), (0.95, 0.5), (0.95, 1.5))
+METRICS = ("coverage", "t_eff", "avg_idleness", "worst_idleness", "reward")
+
+
+def cpu_model() -> str:
+    """The processor's name, for the record of where the times were taken."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def planner_factories() -> dict[str, Callable[[], Policy]]:
+    """The planners that exist, by name; a module not written yet is skipped."""
+    factories = {}
+    for module_name, class_name in PLANNERS:
+        try:
+            module = importlib.import_module(f"asv_agent.policy.{module_name}")
+        except ImportError:
+            continue
+        policy_type = getattr(module, class_name, None)
+        if policy_type is not None:
+            factories[policy_type.name] = policy_type
+    return factories
+
+
+def decision_times_ms(
+    scenario: Scenario, make_policy: Callable[[], Policy], n_episodes: int
+) -> np.ndarray:
+    """Wall time of every `rank` call for one episode at a time (N = 1), in ms."""
+    policy = make_policy()
+    times = []
+    for seed in range(n_episodes):
+        batch = BatchedPatrol(scenario, 1, state_format="position")
+        starts = start_cells(scenario, seed, 1)
+        batch.reset(starts)
+        policy.reset(scenario, starts, seed)
+        for _ in range(scenario.episode_steps):
+            tick = time.perf_counter()
+            decision = policy.rank(batch.history, batch.legal_actions())
+            times.append(time.perf_counter() - tick)
+            batch.step(decision.ranking[:, 0])
+    return 1000.0 * np.array(times)
+
+
+def reward_bound(scenario: Scenario, n_episodes: int, seed: int) -> float:
+    """Mean over the paired start cells of the best reward an episode could earn."""
+    decrement = scenario.params.visit_decrement
+    reward = scenario.reward
+    scale = (reward.r_max - reward.r_min) / 255.0
+    r_abs0 = scenario.importance.ravel().astype(np.int64)
+    bounds = []
+    for start in start_cells(scenario, seed, n_episodes):
+        r_abs = r_abs0.copy()
+        r_abs[start] = max(r_abs[start] - decrement, 0)
+        visits = np.concatenate([np.maximum(r_abs - k * decrement, 0) for k in range(6)])
+        best = np.sort(visits)[::-1][: scenario.episode_steps]
+        bounds.append(float((scale * best + reward.r_min).sum()))
+    return float(np.mean(bounds))
+
+
+def measure(
+    scenario: Scenario, make_policy: Callable[[], Policy], n_episodes: int, timing_episodes: int
+) -> dict[str, float]:
+    result = evaluate_policy(scenario, make_policy(), n_episodes, seed=0)
+    summary = result.metrics.summary()
+    times = decision_times_ms(scenario, make_policy, timing_episodes)
+    record = {name: summary[name]["mean"] for name in METRICS}
+    record["reward_std"] = summary["reward"]["std"]
+    record["ms_per_decision_median"] = float(np.median(times))
+    record["ms_per_decision_p99"] = float(np.percentile(times, 99))
+    record["ms_per_decision_max"] = float(times.max())
+    record["evaluation_wall_s"] = result.wall_s
+    return record
+
+
+def print_table(title: str, rows: dict[str, dict[str, dict[str, float]]]) -> None:
+    print(f"\n### {title}\n")
+    print(
+        "| scenario | planner | coverage | T_eff | avg_idleness | worst_idleness | reward "
+        "| ms/decision median | p99 | evaluation s |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for scenario_name, by_planner in rows.items():
+        for planner, r in by_planner.items():
+            print(
+                f"| {scenario_name} | {planner} | {r['coverage']:.3f} | {r['t_eff']:.1f} "
+                f"| {r['avg_idleness']:.1f} | {r['worst_idleness']:.0f} | {r['reward']:.1f} "
+                f"| {r['ms_per_decision_median']:.2f} | {r['ms_per_decision_p99']:.2f} "
+                f"| {r['evaluation_wall_s']:.1f} |"
+            )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--max-depth", type=int, default=6)
+    parser.add_argument("--timing-episodes", type=int, default=3)
+    parser.add_argument("--out", default="benchmarks/results/planners.json")
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+    factories = planner_factories()
+    lookahead = importlib.import_module("asv_agent.policy.lookahead")
+
+    sections = {  # title → {row label → policy factory}
+        "Planners (default parameters)": factories,
+        f"Lookahead by depth (default {lookahead.DEFAULT_DEPTH})": {
+            f"lookahead depth {depth}": partial(lookahead.LookaheadPolicy, depth=depth)
+            for depth in range(1, args.max_depth + 1)
+        },
+        "Lookahead by idleness weight (default depth)": {
+            f"lookahead idleness_weight {weight:g}": partial(
+                lookahead.LookaheadPolicy, idleness_weight=weight
+            )
+            for weight in IDLENESS_WEIGHTS
+        },
+        "Lookahead by discount and leaf weight (default depth)": {
+            f"lookahead discount {discount:g} leaf_weight {leaf:g}": partial(
+                lookahead.LookaheadPolicy, discount=discount, leaf_weight=leaf
+            )
+            for discount, leaf in DISCOUNTS_AND_LEAF_WEIGHTS
+        },
+    }
+    results: dict[str, dict[str, dict[str, dict[str, float]]]] = {t: {} for t in sections}
+    bounds = {}
+    for name in SCENARIOS:
+        scenario = load_scenario(name)
+        bounds[name] = reward_bound(scenario, args.episodes, seed=0)
+        for title, variants in sections.items():
+            results[title][name] = {
+                label: measure(scenario, make, args.episodes, args.timing_episodes)
+                for label, make in variants.items()
+            }
+
+    print(
+        f"{args.episodes} paired episodes (seed 0) per row; decision times for N = 1 over "
+        f"{args.timing_episodes} episodes on one core of {cpu_model()} ({os.cpu_count()} cores)"
+    )
+    for title, rows in results.items():
+        print_table(title, rows)
+    print("\nreward bound: " + ", ".join(f"{n} {b:.1f}" for n, b in bounds.items()))
+
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    record = {
+        "episodes": args.episodes,
+        "seed": 0,
+        "timing_episodes": args.timing_episodes,
+        "machine": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "lookahead_defaults": {
+            "depth": lookahead.DEFAULT_DEPTH,
+            "discount": lookahead.DEFAULT_DISCOUNT,
+            "leaf_weight": lookahead.DEFAULT_LEAF_WEIGHT,
+            "idleness_weight": lookahead.DEFAULT_IDLENESS_WEIGHT,
+        },
+        "reward_bound": bounds,
+        "results": results,
+    }
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()
