@@ -215,6 +215,8 @@ class MissionDaemon:
 
     async def _one_step(self) -> None:
         self._on_tick()
+        if not self.log.healthy:
+            await self._wait_for_storage()
         telemetry = self.link.telemetry
         self._event("fix", step=self.step, **_fix_record(telemetry))
         record = decide(
@@ -481,6 +483,18 @@ class MissionDaemon:
             lat_deg=telemetry.lat_deg,
             lon_deg=telemetry.lon_deg,
         )
+
+    async def _wait_for_storage(self) -> None:
+        """The mission log cannot be written (disk full): hold, and retry until it can. The
+        events wait in memory meanwhile; the journal still gets every one of them."""
+        self._alert("log_unwritable", f"cannot write the mission log ({self.log.last_error})")
+        if not self._operator_has_vehicle(self.link.telemetry):
+            await self._command_mode(FlightMode.HOLD, why="mission log cannot be written")
+        retry_s = self.mission.retry_initial_s
+        while not self.log.flush():
+            await self._sleep(self._scaled(retry_s, floor_s=0.05))
+            retry_s = min(retry_s * 2, self.mission.retry_max_s)
+        self._event("storage_restored", step=self.step)
 
     async def _end_of_budget(self) -> None:
         action = self.mission.end_action

@@ -21,7 +21,12 @@ SCHEMA_VERSION = 1
 
 
 class MissionLog:
-    """Appends events to a JSONL file. Each `write` is on disk when it returns."""
+    """Appends events to a JSONL file. Each `write` is on disk when it returns.
+
+    When the disk is full (or the file cannot be written), events are kept in memory, in
+    order, and `healthy` turns False; the next successful write puts them all on disk. The
+    daemon holds the boat meanwhile, so nothing that happened is lost.
+    """
 
     def __init__(self, path: str | Path, clock: MissionClock, fsync: bool = True) -> None:
         self.path = Path(path)
@@ -29,10 +34,18 @@ class MissionLog:
         self._clock = clock
         self._fsync = fsync
         self._seq = _last_seq(self.path) + 1 if self.path.exists() else 0
-        # Line-at-a-time appends: O_APPEND keeps each write at the end even after a restart.
-        self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - held open
-        if self._file.tell() > 0 and not _ends_with_newline(self.path):
-            self._file.write("\n")  # close a torn line so that the next event stands alone
+        # O_APPEND: every write lands at the end, even after a restart or a torn line.
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o640)
+        self._pending: list[bytes] = []
+        self._unsynced = False  # written, but fsync has not yet succeeded
+        self.last_error: OSError | None = None
+        if self.path.stat().st_size > 0 and not _ends_with_newline(self.path):
+            self._pending.append(b"\n")  # close a torn line so that the next event stands alone
+
+    @property
+    def healthy(self) -> bool:
+        """False while events wait in memory because the file could not be written."""
+        return not self._pending and not self._unsynced
 
     def write(self, event: str, **fields: Any) -> dict[str, Any]:
         stamp = self._clock.stamp()
@@ -45,19 +58,39 @@ class MissionLog:
             "time_source": stamp.source,
             **fields,
         }
-        self._file.write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
-        self._file.flush()
-        if self._fsync:
-            os.fsync(self._file.fileno())
+        line = json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n"
         self._seq += 1
+        self._pending.append(line.encode())
+        self.flush()
         return record
 
+    def flush(self) -> bool:
+        """Write what waits in memory; True when everything is on disk."""
+        try:
+            while self._pending:
+                data = self._pending[0]
+                written = os.write(self._fd, data)
+                if written < len(data):
+                    # A short write (disk full): the torn part is closed by a newline and the
+                    # whole event written again, so that a reader skips the torn line.
+                    self._pending[0] = b"\n" + data
+                    raise OSError(28, "short write: no space left on device")
+                self._pending.pop(0)
+                self._unsynced = self._fsync
+            if self._unsynced:
+                os.fsync(self._fd)  # a failed fsync is retried, the data is not written twice
+                self._unsynced = False
+        except OSError as error:
+            self.last_error = error
+            return False
+        self.last_error = None
+        return True
+
     def close(self) -> None:
-        if not self._file.closed:
-            self._file.flush()
-            if self._fsync:
-                os.fsync(self._file.fileno())
-            self._file.close()
+        if self._fd >= 0:
+            self.flush()
+            os.close(self._fd)
+            self._fd = -1
 
 
 @dataclass
