@@ -79,12 +79,18 @@ async def run_mission(
     prepared: Prepared,
     *,
     time_scale: float = 1.0,
+    on_connected: Callable[[], None] | None = None,
     on_ready: Callable[[], None] | None = None,
     on_tick: Callable[[], None] | None = None,
     on_daemon: Callable[[MissionDaemon], None] | None = None,
     handle_signals: bool = True,
 ) -> tuple[MissionSummary, Path]:
-    """Connect, fly one mission, close everything; returns the summary and the log path."""
+    """Connect, fly one mission, close everything; returns the summary and the log path.
+
+    `on_connected` is called once the autopilot answers (systemd's READY), `on_ready` once it
+    is also armed and has a fix, `on_tick` by the decision loop whenever it makes progress
+    (the watchdog's pings), and `on_daemon` with the daemon before it starts.
+    """
     from asv_agent.autopilot.connection import LinkOptions
     from asv_agent.autopilot.mavsdk_link import MavsdkLink
     from asv_agent.autopilot.mavsdk_log import forward_mavsdk_logs
@@ -117,6 +123,8 @@ async def run_mission(
     daemon: MissionDaemon | None = None
     try:
         await link.connect(config.autopilot.url, timeout_s=config.autopilot.connect_timeout_s)
+        if on_connected is not None:
+            on_connected()
         if config.sensors.source == "mavlink":
             sensors = NamedValueSensors(link.named_values(), config.sensors.names)
         daemon = MissionDaemon(

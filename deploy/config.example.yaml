@@ -1,0 +1,76 @@
+# asv-agent's configuration: /etc/asv-agent/config.yaml on the boat.
+#
+# deploy/install.sh copies this file there once; an upgrade never overwrites it, and puts the
+# new release's example next to it as config.example.yaml, so that `diff` shows what is new.
+# Every key is optional: a key left out takes the value shown here, which is the default.
+# An unknown key, a wrong type or a bad value stops the service with a message naming this
+# file and the key (exit status 2; systemd does not restart it: fix the file and start again).
+# Times are in seconds, distances in metres, and relative paths are taken from this file's
+# folder.
+
+# The lake: a built-in scenario name, or a scenario file (*.yaml).
+scenario: ypacarai-nonhomogeneous
+
+# Who decides the next cell: a built-in planner (lawnmower, random, greedy, lookahead, tour),
+# or a trained model, a TorchScript file with its model card beside it, e.g.
+#   policy: /opt/asv-agent/models/ddqn-ypacarai-nonhomogeneous.pt
+# A model made for another scenario is refused at start.
+policy: lookahead
+
+# Mission logs (missions/*.jsonl) and the samples (samples.sqlite). The systemd unit gives the
+# service write access to this folder only: change both together.
+data_dir: /var/lib/asv-agent
+
+# fsync the mission log after every event, so that a power cut loses at most the event being
+# written. Leave it on for a boat.
+log_fsync: true
+
+autopilot:
+  # The MAVLink link, as a MAVSDK URL. On the boat: the PixHawk's USB port, named by the udev
+  # rule that the installer adds (/dev/pixhawk), or a UART such as serial:///dev/serial0:921600.
+  # Network links (udpin://127.0.0.1:14540, e.g. from mavlink-router) should stay on loopback:
+  # MAVLink is unauthenticated (docs/security.md), and the unit only allows localhost.
+  url: serial:///dev/pixhawk:57600
+  # How long to wait for the first heartbeat before giving up (systemd then tries again).
+  connect_timeout_s: 30.0
+  # One waypoint upload, mode change or set-current; a timeout counts as a rejection.
+  command_timeout_s: 5.0
+  # No heartbeat for this long: the link is down, and the daemon waits for it.
+  link_lost_after_s: 3.0
+
+mission:
+  # The step budget: one step is one move to a neighbouring cell, as in training.
+  steps: 300
+  # After the budget: hold (stay where it is), rtl (return to launch), or continue patrolling.
+  end_action: hold
+  # After a restart (power cut, crash, watchdog), continue an unfinished mission from its log.
+  resume: true
+  # Wait this long at each waypoint, so that the sensors settle before the sample is taken.
+  loiter_s: 0.0
+  # The waypoint's acceptance radius, as sent to the autopilot.
+  acceptance_radius_m: 10.0
+  # Reached by GPS distance when the autopilot reports nothing (MISSION_ITEM_REACHED).
+  reached_distance_m: 25.0
+  # A leg that takes longer than this is given up, and the next cell decided again.
+  leg_timeout_s: 900.0
+  # The geofence is the shoreline moved inwards by this much: no waypoint outside it.
+  geofence_margin_m: 50.0
+  # A fix further than this many cells from the last one is a GPS jump: hold until it settles.
+  max_jump_cells: 2.0
+  # No GPS fix for this long: hold until it comes back.
+  gps_timeout_s: 5.0
+  # Every candidate waypoint rejected: hold, and try again after retry_initial_s, doubling up
+  # to retry_max_s.
+  retry_initial_s: 2.0
+  retry_max_s: 60.0
+  # Seed of the planners' tie-breaks: the same seed, the same decisions.
+  policy_seed: 0
+
+sensors:
+  # Where samples come from: mavlink (NAMED_VALUE_FLOAT messages from the autopilot or a
+  # sensor board), simulated, or none.
+  source: mavlink
+  # The NAMED_VALUE_FLOAT names to record (at most 10 characters each).
+  names: [PH, DO, ORP, TEMP, COND]
+  # How long to wait at a waypoint for the readings; a missing one is logged, not fatal.
+  timeout_s: 5.0
