@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import math
+import sys
 
 
 def add_dry_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +46,7 @@ def register(subparsers) -> None:
 
 
 def run_service(args: argparse.Namespace) -> int:
+    from asv_agent.autopilot.interface import LinkError
     from asv_agent.errors import InputError
     from asv_agent.logging_setup import configure_logging
     from asv_agent.mission.config import load_config
@@ -56,9 +58,14 @@ def run_service(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.time_scale) and args.time_scale > 0):
         raise InputError("--time-scale", f"must be > 0, got {args.time_scale}")
     with MissionNotifier(SystemdNotifier()) as notifier:  # does nothing outside systemd
-        summary, _ = asyncio.run(
-            run_mission(prepared, time_scale=args.time_scale, **notifier.hooks())
-        )
+        try:
+            summary, _ = asyncio.run(
+                run_mission(prepared, time_scale=args.time_scale, **notifier.hooks())
+            )
+        except LinkError as error:
+            # Not bad input: the autopilot is not there (yet). Exit 1, and systemd retries.
+            print(f"asv-agent: cannot reach the autopilot: {error}", file=sys.stderr)
+            return 1
     return 0 if summary.stop_reason in ("completed", "SIGTERM", "SIGINT") else 1
 
 

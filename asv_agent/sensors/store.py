@@ -41,7 +41,7 @@ class Sample:
     row: int
     col: int
     time_unix_s: float | None  # system or GPS time; None while no clock is known
-    time_source: str  # "system", "gps" or "none"
+    time_source: str  # "system", "gps", "system-unsynchronised" or "none" (mission/clock.py)
     mono_s: float
 
 
