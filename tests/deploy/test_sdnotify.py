@@ -6,14 +6,13 @@ import subprocess
 import sys
 import threading
 import uuid
-from pathlib import Path
 
 import pytest
-import yaml
 
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.mission.dry_run import free_udp_port, start_simulator
 from asv_agent.mission.sdnotify import SystemdNotifier, notify_address, watchdog_interval_s
+from tests.mission.harness import write_daemon_config
 
 SPEEDUP = 1000.0
 
@@ -178,20 +177,6 @@ def test_a_vanished_socket_is_logged_once_and_never_raises(tmp_path):
     assert notifier.stopping() is False
 
 
-def write_config(tmp_path: Path, port: int, steps: int) -> Path:
-    config = {
-        "scenario": "ypacarai-nonhomogeneous",
-        "policy": "greedy",
-        "data_dir": str(tmp_path / "data"),
-        "autopilot": {"url": f"udpin://127.0.0.1:{port}", "connect_timeout_s": 20.0},
-        "mission": {"steps": steps},
-        "log_fsync": False,
-    }
-    path = tmp_path / "config.yaml"
-    path.write_text(yaml.safe_dump(config))
-    return path
-
-
 def test_asv_agent_run_tells_systemd_ready_then_pings_the_watchdog_from_the_loop(
     tmp_path, notify_socket
 ):
@@ -200,7 +185,11 @@ def test_asv_agent_run_tells_systemd_ready_then_pings_the_watchdog_from_the_loop
     sim = start_simulator(load_scenario("ypacarai-nonhomogeneous"), port, speedup=SPEEDUP)
     env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="200000")  # a ping every 0.1 s
     command = [sys.executable, "-m", "asv_agent", "run", "--config"]
-    command += [str(write_config(tmp_path, port, steps=3)), "--time-scale", str(SPEEDUP)]
+    command += [
+        str(write_daemon_config(tmp_path, port, log_fsync=False, steps=3)),
+        "--time-scale",
+        str(SPEEDUP),
+    ]
     try:
         done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=90)
     finally:

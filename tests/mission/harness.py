@@ -8,6 +8,8 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import yaml
+
 from asv_agent.mission.daemon import MissionDaemon, MissionSummary
 from asv_agent.mission.dry_run import dry_run_config, free_udp_port, start_simulator
 from asv_agent.mission.log import read_mission_log
@@ -63,12 +65,15 @@ async def flying(
     policy: str = "greedy",
     faults: FaultConfig | None = None,
     speedup: float = SPEEDUP,
+    autopilot_changes: dict | None = None,
     **mission_changes,
 ):
     port = free_udp_port()
     config = dry_run_config(port=port, steps=steps, policy=policy, data_dir=tmp_path / "data")
     if mission_changes:
         config = replace(config, mission=replace(config.mission, **mission_changes))
+    if autopilot_changes:
+        config = replace(config, autopilot=replace(config.autopilot, **autopilot_changes))
     prepared = prepare(config)
     sim = start_simulator(prepared.scenario, port, speedup=speedup, faults=faults)
     daemons: list[MissionDaemon] = []
@@ -85,3 +90,18 @@ async def flying(
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(task, 20)
         sim.stop()
+
+
+def write_daemon_config(tmp_path: Path, port: int, steps: int, log_fsync: bool = True) -> Path:
+    """A config for `asv-agent run` against a simulated autopilot sending to `port`."""
+    config = {
+        "scenario": "ypacarai-nonhomogeneous",
+        "policy": "greedy",
+        "data_dir": str(tmp_path / "data"),
+        "autopilot": {"url": f"udpin://127.0.0.1:{port}", "connect_timeout_s": 20.0},
+        "mission": {"steps": steps},
+        "log_fsync": log_fsync,
+    }
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path

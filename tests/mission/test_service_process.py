@@ -9,30 +9,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.mission.decision import state_sha256
 from asv_agent.mission.dry_run import free_udp_port, start_simulator
 from asv_agent.mission.log import read_mission_log
 from asv_agent.patrol.history import VisitHistory
+from tests.mission.harness import write_daemon_config
 
 SCENARIO = load_scenario("ypacarai-nonhomogeneous")
 SPEEDUP = 1000.0
-
-
-def write_config(tmp_path: Path, port: int, steps: int) -> Path:
-    config = {
-        "scenario": "ypacarai-nonhomogeneous",
-        "policy": "greedy",
-        "data_dir": str(tmp_path / "data"),
-        "autopilot": {"url": f"udpin://127.0.0.1:{port}", "connect_timeout_s": 20.0},
-        "mission": {"steps": steps},
-        "log_fsync": True,
-    }
-    path = tmp_path / "config.yaml"
-    path.write_text(yaml.safe_dump(config))
-    return path
 
 
 def start_daemon(config: Path, log_file) -> subprocess.Popen:
@@ -66,7 +52,9 @@ def test_sigterm_stops_cleanly_holding_with_everything_flushed(tmp_path):
     sim = start_simulator(SCENARIO, port, speedup=SPEEDUP)
     try:
         with open(tmp_path / "daemon.out", "w") as out:
-            daemon = start_daemon(write_config(tmp_path, port, steps=200), out)
+            daemon = start_daemon(
+                write_daemon_config(tmp_path, port, log_fsync=True, steps=200), out
+            )
             wait_for_visits(tmp_path, 4, daemon)
             daemon.send_signal(signal.SIGTERM)
             assert daemon.wait(timeout=30) == 0
@@ -83,7 +71,7 @@ def test_sigkill_mid_mission_then_restart_resumes_the_same_mission(tmp_path):
     steps = 12
     port = free_udp_port()
     sim = start_simulator(SCENARIO, port, speedup=SPEEDUP)
-    config = write_config(tmp_path, port, steps=steps)
+    config = write_daemon_config(tmp_path, port, steps=steps)
     try:
         with open(tmp_path / "daemon.out", "w") as out:
             first = start_daemon(config, out)
