@@ -89,9 +89,11 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--batch-sizes", default="16,64,256,1024")
     parser.add_argument("--out", default="benchmarks/results/simulator.json")
+    parser.add_argument("--core", type=int, help="the CPU to pin to (default: the last one)")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+        core = args.core if args.core is not None else sorted(os.sched_getaffinity(0))[-1]
+        os.sched_setaffinity(0, {core})  # one core, for every simulator alike
     scenario = load_scenario(args.scenario)
 
     results = {"naive per-cell loop": bench_naive(scenario, args.seconds)}
