@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.sim_cmd",
     "asv_agent.cli.mission_cmd",
     "asv_agent.cli.samples_cmd",
+    "asv_agent.cli.replay_cmd",
 )
 
 

@@ -18,18 +18,34 @@ from asv_agent.lake.shoreline import to_grid_crs
 from asv_agent.report.lake_map import draw_outline
 
 LAND_RGB = (0.80, 0.84, 0.76)
+NO_DATA_RGB = (0.93, 0.93, 0.93)  # water with no value (a cell never sampled)
 
 
-def draw_cell_values(axes, scenario: Scenario, values: np.ndarray, cmap: str, vmax: float):
-    """Cells coloured by `values` (H, W), land masked, the shoreline drawn over them."""
+def draw_cell_values(
+    axes, scenario: Scenario, values: np.ndarray, cmap: str, vmax: float, vmin: float = 0.0
+):
+    """Cells coloured by `values` (H, W), land masked, the shoreline drawn over them.
+
+    Visitable cells whose value is NaN are drawn in a light gray, as having no data.
+    """
     grid = scenario.grid
     west, south, east, north = (v / 1000.0 for v in grid.bounds_xy)
-    masked = np.ma.masked_where(~grid.visitable, values.astype(float))
+    values = values.astype(float)
+    masked = np.ma.masked_where(~grid.visitable | ~np.isfinite(values), values)
     from matplotlib import colormaps
+    from matplotlib.colors import ListedColormap
 
-    colours = colormaps[cmap].with_extremes(bad=LAND_RGB)
+    extent = (west, east, south, north)
+    if (grid.visitable & ~np.isfinite(values)).any():
+        axes.imshow(
+            grid.visitable.astype(float), cmap=ListedColormap([LAND_RGB, NO_DATA_RGB]),
+            vmin=0, vmax=1, extent=extent, origin="upper", interpolation="nearest",
+        )  # fmt: skip
+        colours = colormaps[cmap].with_extremes(bad=(0, 0, 0, 0))
+    else:
+        colours = colormaps[cmap].with_extremes(bad=LAND_RGB)
     image = axes.imshow(
-        masked, cmap=colours, vmin=0, vmax=vmax, extent=(west, east, south, north),
+        masked, cmap=colours, vmin=vmin, vmax=vmax, extent=extent,
         origin="upper", interpolation="nearest",
     )  # fmt: skip
     if scenario.shoreline_lonlat is not None:

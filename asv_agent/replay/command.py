@@ -1,0 +1,208 @@
+"""`asv-agent replay`: what the command does, apart from parsing its arguments.
+
+`replay_log` reads a mission log and, as asked, verifies it, asks another policy, and writes
+the report. `replay_tlog` does the report (and prints the metrics) for a telemetry log. Both
+print to `out`, warnings to `err`, and return the exit status: 0, or 1 when verification
+found a decision that came out differently.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+from asv_agent.errors import InputError
+from asv_agent.lake.scenario import Scenario
+from asv_agent.patrol.actions import Action
+from asv_agent.replay.counterfactual import Counterfactual, counterfactual, simulate
+from asv_agent.replay.recorded import RecordedMission, load_recorded_mission
+from asv_agent.replay.resolve import recorded_policy, recorded_scenario
+from asv_agent.replay.track import FlownTrack, from_recorded, trajectory_metrics
+from asv_agent.replay.verify import VerifyResult, format_divergence, verify
+
+METRICS = ("steps", "coverage", "t_eff", "h_eff", "avg_idleness", "worst_idleness", "reward")
+SHOWN_DIVERGENT_STEPS = 12
+
+
+def replay_log(
+    log: str | Path,
+    *,
+    check: bool = False,
+    other_policy: str | None = None,
+    report_dir: str | Path | None = None,
+    models_dirs: Sequence[str | Path] = (),
+    out: TextIO | None = None,
+    err: TextIO | None = None,
+) -> int:
+    out, err = out or sys.stdout, err or sys.stderr
+    recorded = load_recorded_mission(log)
+    for problem in recorded.problems:
+        print(f"asv-agent: warning: {log}: {problem}", file=err)
+    scenario = recorded_scenario(recorded)
+    start = recorded.start
+    print(
+        f"{log}: mission {start.mission_id} on {scenario.name}, policy {start.policy_name} "
+        f"(seed {start.policy_seed}), {recorded.steps} steps, {len(recorded.decisions)} decisions",
+        file=out,
+    )
+    sections = []
+    status = 0
+    if check:
+        result = _verify(recorded, scenario, models_dirs, out, err)
+        sections.append(_verify_section(result, recorded))
+        status = 0 if result.ok else 1
+    if other_policy is not None:
+        outcome, rows = _counterfactual(recorded, scenario, other_policy, models_dirs, out)
+        sections.append(_counterfactual_section(outcome, rows, recorded))
+    if not check and other_policy is None:
+        _print_metrics(trajectory_metrics(scenario, _cells(recorded, scenario)), out)
+    if report_dir is not None:
+        _report(from_recorded(recorded, scenario), report_dir, sections, out)
+    return status
+
+
+def replay_tlog(
+    tlog: str | Path,
+    *,
+    scenario_name: str = "ypacarai-nonhomogeneous",
+    report_dir: str | Path | None = None,
+    entry_margin_m: float | None = None,
+    out: TextIO | None = None,
+) -> int:
+    from asv_agent.lake.catalog import load_scenario
+    from asv_agent.replay.tlog import read_tlog, track_from_tlog
+
+    out = out or sys.stdout
+    scenario = load_scenario(scenario_name)
+    track, _ = track_from_tlog(read_tlog(tlog), scenario, entry_margin_m)
+    print(f"{tlog}: telemetry log on {scenario.name}, {track.steps} steps", file=out)
+    for note in track.notes:
+        print(f"  {note}", file=out)
+    _print_metrics(trajectory_metrics(scenario, track.cells), out)
+    if report_dir is not None:
+        _report(track, report_dir, (), out)
+    return 0
+
+
+def _cells(recorded: RecordedMission, scenario: Scenario):
+    import numpy as np
+
+    return np.array(recorded.trajectory(scenario.grid.shape[1]), dtype=np.intp)
+
+
+def _verify(recorded, scenario, models_dirs, out: TextIO, err: TextIO) -> VerifyResult:
+    resolved = recorded_policy(recorded, scenario, models_dirs)
+    if resolved.note:
+        print(f"asv-agent: warning: {resolved.note}", file=err)
+    result = verify(recorded, scenario, resolved.policy)
+    print(f"decisions: {result.decisions}, matched: {result.matched}", file=out)
+    if not result.ok:
+        print(format_divergence(result.first, recorded.source, result.decisions), file=out)
+        steps = [d.recorded.step for d in result.divergences]
+        shown = ", ".join(map(str, steps[:SHOWN_DIVERGENT_STEPS]))
+        more = "…" if len(steps) > SHOWN_DIVERGENT_STEPS else ""
+        count = "1 decision diverges" if len(steps) == 1 else f"{len(steps)} decisions diverge"
+        print(f"{count}, at step{'s' if len(steps) > 1 else ''} {shown}{more}", file=out)
+    return result
+
+
+def _counterfactual(recorded, scenario, spec: str, models_dirs, out: TextIO):
+    from asv_agent.policy.factory import make_policy
+
+    policy = make_policy(spec, scenario)
+    outcome = counterfactual(recorded, scenario, policy)
+    name, recorded_name = outcome.policy_name, recorded.start.policy_name
+    print(f"counterfactual: {name} at the {outcome.decisions} recorded states", file=out)
+    print(
+        f"  agreement with the actions sent: {_share(outcome.agreement)} "
+        f"({outcome.agreed_with_sent} of {outcome.sent})",
+        file=out,
+    )
+    print(
+        f"  agreement with {recorded_name}'s first choices: "
+        f"{_share(outcome.agreement_with_recorded)} "
+        f"({outcome.agreed_with_recorded} of {outcome.decisions})",
+        file=out,
+    )
+    columns = {f"flown ({recorded_name})": outcome.flown}
+    try:  # the recorded policy in simulation tells the water's effects from the policy's
+        mine = recorded_policy(recorded, scenario, models_dirs).policy
+        columns[f"{recorded_name}, simulated"] = simulate(
+            scenario, mine, _cells(recorded, scenario), recorded.start.policy_seed
+        )[1]
+    except InputError as error:
+        print(f"  (the recorded policy is not simulated: {error.message})", file=out)
+    columns[f"{name}, simulated"] = outcome.simulated
+    rows = _metric_rows(columns)
+    print(f"  from the recorded start, {recorded.steps} steps:", file=out)
+    width = max(len(c) for c in columns) + 2
+    print("  " + f"{'metric':<16}" + "".join(f"{c:>{width}}" for c in columns), file=out)
+    for row in rows:
+        print("  " + f"{row[0]:<16}" + "".join(f"{v:>{width}}" for v in row[1:]), file=out)
+    return outcome, (["metric", *columns], rows)
+
+
+def _metric_rows(columns: dict[str, dict[str, float]]) -> list[list[str]]:
+    return [[name, *(_number(values.get(name)) for values in columns.values())] for name in METRICS]
+
+
+def _print_metrics(metrics: dict[str, float], out: TextIO) -> None:
+    for name in METRICS:
+        print(f"  {name:<16}{_number(metrics.get(name)):>10}", file=out)
+
+
+def _number(value) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    if isinstance(value, int) or float(value).is_integer():
+        return str(int(value))
+    return f"{value:.3f}" if abs(value) < 10 else f"{value:.2f}"
+
+
+def _share(value: float) -> str:
+    return "–" if not math.isfinite(value) else f"{value:.3f}"
+
+
+def _verify_section(result: VerifyResult, recorded: RecordedMission):
+    from asv_agent.report.mission_report import ReportSection
+
+    text = (
+        f"The recorded policy, re-run on the {result.decisions} states rebuilt from the recorded "
+        f"cells: {result.matched} decisions came out as recorded."
+    )
+    detail = None
+    if result.first is not None:
+        detail = format_divergence(result.first, recorded.source, result.decisions)
+    rows = [("decisions", str(result.decisions)), ("matched", str(result.matched))]
+    return ReportSection("Verification", rows, text=text, preformatted=detail)
+
+
+def _counterfactual_section(outcome: Counterfactual, table, recorded: RecordedMission):
+    from asv_agent.report.mission_report import ReportSection
+
+    header, rows = table
+    firsts = " ".join(Action(a).name for a in outcome.first_choices[:60])
+    text = (
+        f"{outcome.policy_name} at every recorded state: it would have chosen the action sent in "
+        f"{outcome.agreed_with_sent} of {outcome.sent} decisions ({_share(outcome.agreement)}), "
+        f"and {recorded.start.policy_name}'s first choice in {outcome.agreed_with_recorded} of "
+        f"{outcome.decisions}. Below, the metrics of the flight and, in simulation from the "
+        f"same start for the same {recorded.steps} steps, of the policies."
+    )
+    return ReportSection(
+        f"Counterfactual: {outcome.policy_name}",
+        rows,
+        header=header,
+        text=text,
+        preformatted=f"first choices: {firsts}{' …' if outcome.decisions > 60 else ''}",
+    )
+
+
+def _report(track: FlownTrack, folder, sections, out: TextIO) -> None:
+    from asv_agent.report.mission_report import write_mission_report
+
+    files = write_mission_report(track, folder, sections)
+    print(f"report: {files.html} ({len(files.files)} files in {files.folder})", file=out)

@@ -1,0 +1,185 @@
+"""A flown mission as the report sees it, whoever flew it: cells, positions, samples, metrics.
+
+A `FlownTrack` comes from a mission log (`from_recorded`) or from a MAVLink telemetry log
+(`asv_agent.replay.tlog`). Its metrics are the SPEC's, computed from the cells visited with
+the same `episode_metrics` as the evaluator, plus the reward of the trajectory: a move to
+another cell earns the reward of its R before the step, as in simulation, and a step that
+stays on its cell (an illegal move in the model) earns C_illegal.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from asv_agent.lake.scenario import Scenario
+from asv_agent.patrol.history import VisitHistory
+from asv_agent.patrol.metrics import episode_metrics
+from asv_agent.patrol.reward import step_reward
+from asv_agent.replay.recorded import RecordedMission
+
+EARTH_RADIUS_M = 6_371_008.8
+
+
+@dataclass(frozen=True)
+class TrackPoint:
+    lat_deg: float
+    lon_deg: float
+    time_unix_s: float | None = None
+
+
+@dataclass(frozen=True)
+class TrackSample:
+    step: int
+    row: int
+    col: int
+    values: dict[str, float | None]
+    lat_deg: float | None = None
+    lon_deg: float | None = None
+    time_unix_s: float | None = None
+
+
+@dataclass(frozen=True)
+class FlownTrack:
+    """What a report draws. `cells` are flat, the start first (one per step, T + 1)."""
+
+    source: str
+    kind: str  # "mission log" or "telemetry log"
+    title: str
+    scenario: Scenario
+    cells: np.ndarray
+    points: tuple[TrackPoint, ...]  # reported positions, in order
+    samples: tuple[TrackSample, ...]
+    waypoints: tuple[TrackPoint, ...]  # the executed waypoints, in order
+    policy: str | None = None
+    duration_s: float | None = None
+    counters: dict[str, int] = field(default_factory=dict)  # rejections, fallbacks, alerts…
+    alerts: tuple[tuple[int | None, str, str], ...] = ()  # (step, kind, message)
+    notes: tuple[str, ...] = ()  # how the track was made, for the reader of the report
+
+    @property
+    def steps(self) -> int:
+        return max(int(self.cells.size) - 1, 0)
+
+    @property
+    def start_time_unix_s(self) -> float | None:
+        times = [p.time_unix_s for p in self.points if p.time_unix_s is not None]
+        return min(times) if times else None
+
+
+def from_recorded(recorded: RecordedMission, scenario: Scenario) -> FlownTrack:
+    n_cols = scenario.grid.shape[1]
+    start = recorded.start
+    samples = tuple(
+        TrackSample(s.step, *s.cell, s.values, s.lat_deg, s.lon_deg, s.time_unix_s)
+        for s in recorded.samples
+    )
+    return FlownTrack(
+        source=recorded.source,
+        kind="mission log",
+        title=f"mission {start.mission_id}",
+        scenario=scenario,
+        cells=np.array(recorded.trajectory(n_cols), dtype=np.intp),
+        points=tuple(TrackPoint(p.lat_deg, p.lon_deg, p.time_unix_s) for p in recorded.positions),
+        samples=samples,
+        waypoints=tuple(TrackPoint(w.lat_deg, w.lon_deg) for w in recorded.waypoints),
+        policy=start.policy_name,
+        duration_s=recorded.duration_s,
+        counters={
+            "decisions": len(recorded.decisions),
+            "rejections": recorded.rejections,
+            "fallbacks": recorded.fallbacks,
+            "alerts": len(recorded.alerts),
+            "samples": len(recorded.samples),
+        },
+        alerts=tuple((a.step, a.kind, a.message) for a in recorded.alerts),
+        notes=tuple(recorded.problems),
+    )
+
+
+def trajectory_reward(scenario: Scenario, cells: np.ndarray) -> float:
+    """The summed reward of a trajectory (see the module's docstring for stays and jumps)."""
+    cells = np.asarray(cells, dtype=np.intp)
+    if cells.size < 2:
+        return 0.0
+    history = VisitHistory(scenario, 1)
+    history.reset(cells[:1])
+    total = 0.0
+    for previous, cell in itertools.pairwise(cells):
+        r_target = history.relative_importance_at(np.array([cell]))
+        total += float(step_reward(scenario.reward, np.array([cell != previous]), r_target)[0])
+        history.apply(np.array([cell]))
+    return total
+
+
+def trajectory_metrics(scenario: Scenario, cells: np.ndarray) -> dict[str, float]:
+    """The SPEC's metrics of one trajectory (NaN for a trajectory with no step)."""
+    names = ("coverage", "t_eff", "h_eff", "avg_idleness", "worst_idleness")
+    cells = np.asarray(cells, dtype=np.intp)
+    if cells.size < 2:
+        return {"steps": max(cells.size - 1, 0), **dict.fromkeys(names, math.nan), "reward": 0.0}
+    metrics = episode_metrics(scenario, cells[None])
+    values = {name: float(getattr(metrics, name)[0]) for name in names}
+    return {"steps": int(cells.size - 1), **values, "reward": trajectory_reward(scenario, cells)}
+
+
+def idleness_maps(scenario: Scenario, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell: the idleness averaged over t = 1…T, and the idleness at T (grid shape).
+
+    Idleness is `t − last visit at or before t`, the last visit being 0 before the first, as
+    in the SPEC's avg_idleness (unweighted here). NaN off the lake.
+    """
+    cells = np.asarray(cells, dtype=np.intp)
+    visitable = scenario.grid.visitable.ravel()
+    last = np.zeros(visitable.size)
+    summed = np.zeros(visitable.size)
+    for t, cell in enumerate(cells[1:], start=1):
+        last[cell] = t
+        summed += t - last
+    steps = max(cells.size - 1, 1)
+    mean = np.where(visitable, summed / steps, np.nan)
+    final = np.where(visitable, (cells.size - 1) - last, np.nan)
+    return mean.reshape(scenario.grid.shape), final.reshape(scenario.grid.shape)
+
+
+def visit_counts(scenario: Scenario, cells: np.ndarray) -> np.ndarray:
+    """Visits per cell, the start included (grid shape)."""
+    counts = np.bincount(np.asarray(cells, dtype=np.intp), minlength=scenario.grid.visitable.size)
+    return counts.reshape(scenario.grid.shape)
+
+
+def sensor_means(track: FlownTrack) -> dict[str, np.ndarray]:
+    """Per sensor: the mean of its values in each cell (grid shape, NaN where none)."""
+    shape = track.scenario.grid.shape
+    sums: dict[str, np.ndarray] = {}
+    counts: dict[str, np.ndarray] = {}
+    for sample in track.samples:
+        for name, value in sample.values.items():
+            if value is None or not math.isfinite(value):
+                continue
+            if name not in sums:
+                sums[name], counts[name] = np.zeros(shape), np.zeros(shape)
+            sums[name][sample.row, sample.col] += value
+            counts[name][sample.row, sample.col] += 1
+    return {
+        name: np.divide(
+            sums[name], counts[name], out=np.full(shape, np.nan), where=counts[name] > 0
+        )
+        for name in sums
+    }
+
+
+def distance_m(points: tuple[TrackPoint, ...]) -> float:
+    """Length of the track along its points (great circle between consecutive ones)."""
+    if len(points) < 2:
+        return 0.0
+    lat = np.radians([p.lat_deg for p in points])
+    lon = np.radians([p.lon_deg for p in points])
+    a = (
+        np.sin(np.diff(lat) / 2) ** 2
+        + np.cos(lat[:-1]) * np.cos(lat[1:]) * np.sin(np.diff(lon) / 2) ** 2
+    )
+    return float(2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.minimum(a, 1.0))).sum())
