@@ -53,9 +53,12 @@ def dry_run_config(
 ) -> DaemonConfig:
     """The daemon's config for a simulated autopilot sending to 127.0.0.1:`port`."""
     directory = Path(data_dir) if data_dir else Path(tempfile.mkdtemp(prefix="asv-agent-dry-run-"))
+    policy = policy or default_policy()
+    if policy.endswith(".pt"):
+        policy = str(Path(policy).resolve())  # the log names the model wherever replay runs
     return DaemonConfig(
         scenario=scenario,
-        policy=policy or default_policy(),
+        policy=policy,
         data_dir=directory,
         autopilot=AutopilotConfig(url=f"udpin://127.0.0.1:{port}", connect_timeout_s=15.0),
         mission=MissionConfig(steps=steps, policy_seed=seed),

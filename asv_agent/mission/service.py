@@ -57,6 +57,11 @@ def prepare(config: DaemonConfig) -> Prepared:
         policy = make_policy(config.policy, scenario)
     except InputError as error:
         raise InputError(config.source, error.message, "policy") from None
+    if hasattr(policy, "card"):
+        import torch
+
+        # One state per decision: a second thread only adds contention on a 2-core board.
+        torch.set_num_threads(1)
     return Prepared(config, scenario, policy)
 
 
