@@ -23,7 +23,12 @@ COMMAND_MODULES: tuple[str, ...] = (
     "asv_agent.cli.sim_cmd",
     "asv_agent.cli.mission_cmd",
     "asv_agent.cli.samples_cmd",
+    "asv_agent.cli.train_cmd",
+    "asv_agent.cli.export_cmd",
+    "asv_agent.cli.model_cmd",
+    "asv_agent.cli.curves_cmd",
     "asv_agent.cli.replay_cmd",
+    "asv_agent.cli.sweep_cmd",
 )
 
 

@@ -1,0 +1,204 @@
+"""DQL and DDQL with a replay memory: the paper's Algorithm 1, on lockstep environments.
+
+One epoch runs `n_envs` episodes of the batched simulator side by side for the scenario's 300
+steps. At each batched step every environment acts ε-greedily on the online network, the
+transitions go into the replay memory, and every `update_every` batched steps one gradient step
+is taken on a sampled batch:
+
+- DQL (`algo="dqn"`): no target network, q* = r + γ max_a' Q(s', a'; θ) (eq. 7).
+- DDQL (`algo="ddqn"`): a target network θ⁻, copied from θ every `target_copy_epochs` epochs,
+  with the double-Q target q* = r + γ Q(s', argmax_a' Q(s', a'; θ); θ⁻) of van Hasselt et al.
+
+Both use the Huber loss and Adam. With n-step returns (`n_step` > 1) r is the discounted sum of
+n rewards and γ becomes γ^n. Episodes are truncated, never terminated, so every target
+bootstraps, the last ones from the state before the reset.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from asv_agent.lake.scenario import Scenario
+from asv_agent.patrol.actions import N_ACTIONS
+from asv_agent.patrol.batch import BatchedPatrol
+from asv_agent.training.config import TrainConfig
+from asv_agent.training.networks import build_network
+from asv_agent.training.replay import ReplayMemory
+
+
+class EpochStats(NamedTuple):
+    """What one epoch of training did, for the log."""
+
+    rewards: np.ndarray  # episode reward of each environment
+    epsilon: float
+    loss: float  # mean over the epoch's updates (nan if none)
+    q_mean: float  # mean Q(s, a) of the updated batches (nan if none)
+    updates: int  # gradient steps so far
+    env_steps: int  # environment steps so far (all environments counted)
+
+
+def state_shape(scenario: Scenario, state_format: str) -> tuple[int, ...]:
+    return (2,) if state_format == "position" else (*scenario.grid.shape, 3)
+
+
+class EpsilonGreedy:
+    """ε-greedy actions for a batch, optionally among the legal moves only."""
+
+    def __init__(self, use_mask: bool) -> None:
+        self.use_mask = use_mask
+
+    def __call__(
+        self,
+        rng: np.random.Generator,
+        q_values: Callable[[np.ndarray], np.ndarray],
+        states: np.ndarray,
+        legal: np.ndarray,
+        epsilon: float,
+    ) -> np.ndarray:
+        """`q_values(states)` gives the (N, 8) Q-values; it runs only if some env is greedy."""
+        n = legal.shape[0]
+        explore = rng.random(n) < epsilon
+        noise = rng.random((n, N_ACTIONS))
+        random_actions = np.argmax(np.where(legal, noise, -1.0) if self.use_mask else noise, axis=1)
+        if explore.all():
+            return random_actions
+        q = q_values(states)
+        if self.use_mask:
+            q = np.where(legal, q, -np.inf)
+        return np.where(explore, random_actions, np.argmax(q, axis=1))
+
+
+class DqnLearner:
+    """The state of a DQL/DDQL run and one epoch of it at a time."""
+
+    def __init__(self, config: TrainConfig, scenario: Scenario, device: torch.device) -> None:
+        if config.algo not in ("dqn", "ddqn"):
+            raise ValueError(f"DqnLearner trains dqn or ddqn, not {config.algo!r}")
+        self.config = config
+        self.scenario = scenario
+        self.device = device
+        self.sim = BatchedPatrol(scenario, config.n_envs, config.state_format)
+        shape = state_shape(scenario, config.state_format)
+        self.online = build_network(config.network, scenario.grid.shape).to(device)
+        self.target = copy.deepcopy(self.online) if config.algo == "ddqn" else None
+        if self.target is not None:
+            self.target.requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate)
+        self.replay = ReplayMemory(
+            config.memory_size,
+            shape,
+            config.n_envs,
+            scenario.episode_steps,
+            config.gamma,
+            config.n_step,
+        )
+        self.rng = np.random.default_rng([config.seed, 0])
+        self.policy = EpsilonGreedy(config.action_mask)
+        self.visitable_cells = np.flatnonzero(scenario.grid.visitable.ravel())
+        self.learning_starts = max(config.learning_starts, config.batch_size)
+        self.batched_steps = 0
+        self.updates = 0
+        self._states = np.empty((config.n_envs, *shape), dtype=np.uint8)
+
+    @property
+    def env_steps(self) -> int:
+        return self.batched_steps * self.config.n_envs
+
+    def network(self) -> torch.nn.Module:
+        """The network that the greedy policy uses."""
+        return self.online
+
+    def _q(self, states: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.online(torch.from_numpy(states).to(self.device)).cpu().numpy()
+
+    def run_epoch(self, epoch: int) -> EpochStats:
+        config, sim = self.config, self.sim
+        for group in self.optimizer.param_groups:
+            group["lr"] = config.learning_rate_at(epoch)
+        epsilon = config.epsilon(epoch)
+        starts = self.rng.choice(self.visitable_cells, size=config.n_envs)
+        states = sim.reset(starts, out=self._states)
+        self.replay.start_episodes(states)
+        legal = sim.legal_actions()
+        losses, q_means = [], []
+        for _ in range(sim.episode_steps):
+            actions = self.policy(self.rng, self._q, states, legal, epsilon)
+            states, rewards, _ = sim.step(actions, out=self._states)
+            legal = sim.legal_actions()
+            self.replay.add(actions, rewards, states, legal)
+            self.batched_steps += 1
+            if self.batched_steps % config.update_every == 0 and len(self.replay) >= (
+                self.learning_starts
+            ):
+                loss, q_mean = self.update()
+                losses.append(loss)
+                q_means.append(q_mean)
+        self.replay.end_episodes()
+        if self.target is not None and (epoch + 1) % config.target_copy_epochs == 0:
+            self.target.load_state_dict(self.online.state_dict())
+        return EpochStats(
+            rewards=sim.episode_reward.copy(),
+            epsilon=epsilon,
+            loss=float(np.mean(losses)) if losses else float("nan"),
+            q_mean=float(np.mean(q_means)) if q_means else float("nan"),
+            updates=self.updates,
+            env_steps=self.env_steps,
+        )
+
+    def update(self) -> tuple[float, float]:
+        """One gradient step on a sampled batch: (loss, mean Q of the taken actions)."""
+        config, device = self.config, self.device
+        batch = self.replay.sample(self.rng, config.batch_size)
+        states = torch.from_numpy(batch.states).to(device)
+        next_states = torch.from_numpy(batch.next_states).to(device)
+        actions = torch.from_numpy(batch.actions).to(device)
+        returns = torch.from_numpy(batch.returns).to(device)
+        discounts = torch.from_numpy(batch.discounts).to(device)
+        q = self.online(states).gather(1, actions[:, None]).squeeze(1)
+        with torch.no_grad():
+            next_online = self.online(next_states)
+            if config.action_mask:
+                illegal = ~torch.from_numpy(batch.next_legal).to(device)
+                next_online = next_online.masked_fill(illegal, -torch.inf)
+            if self.target is None:
+                next_value = next_online.max(dim=1).values
+            else:
+                best = next_online.argmax(dim=1, keepdim=True)
+                next_value = self.target(next_states).gather(1, best).squeeze(1)
+            target = returns + discounts * next_value
+        loss = F.huber_loss(q, target, delta=config.huber_delta)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if config.grad_clip_norm > 0:
+            torch.nn.utils.clip_grad_norm_(self.online.parameters(), config.grad_clip_norm)
+        self.optimizer.step()
+        self.updates += 1
+        return float(loss.detach()), float(q.detach().mean())
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "online": self.online.state_dict(),
+            "target": None if self.target is None else self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "replay": self.replay.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "batched_steps": self.batched_steps,
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.online.load_state_dict(state["online"])
+        if self.target is not None:
+            self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.replay.load_state_dict(state["replay"])
+        self.rng.bit_generator.state = state["rng"]
+        self.batched_steps = int(state["batched_steps"])
+        self.updates = int(state["updates"])

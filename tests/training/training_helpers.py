@@ -1,0 +1,31 @@
+"""A small lake and a seconds-long training config, shared by the training tests."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from asv_agent.lake.scenario import Scenario
+from asv_agent.training.config import TrainConfig, preset
+from tests.conftest import make_scenario
+
+# 5 × 6 with three land cells (two corners and an island): 27 visitable cells.
+SMALL_LAKE = np.ones((5, 6), dtype=bool)
+SMALL_LAKE[0, 0] = SMALL_LAKE[2, 3] = SMALL_LAKE[4, 5] = False
+
+
+def small_lake() -> Scenario:
+    return make_scenario(SMALL_LAKE, name="small-lake", episode_steps=40)
+
+
+def other_lake() -> Scenario:
+    """The same shape with the island moved: another grid hash."""
+    visitable = SMALL_LAKE.copy()
+    visitable[2, 3], visitable[2, 2] = True, False
+    return make_scenario(visitable, name="other-lake", episode_steps=40)
+
+
+def tiny_config(**changes) -> TrainConfig:
+    """The `tiny` preset with the egocentric network: it learns the small lake in seconds."""
+    return dataclasses.replace(preset("tiny"), network="ego-cnn", **changes)
