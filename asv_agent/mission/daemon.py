@@ -42,8 +42,10 @@ from asv_agent.sensors.sources import SensorSource
 from asv_agent.sensors.store import Sample, SampleStore, StoreFull
 
 POLL_S = 0.05  # how often the loop looks at telemetry while the boat travels
+WATCHDOG_SLICE_S = 1.0  # no wait in the loop goes longer than this without a tick
 SAME_MOMENT_S = 0.005  # readings this close before "reached" came with it
 MAX_SPEED_MPS = 5.0  # faster than any survey boat: a fix that moves faster has jumped
+FIX_AGREES_WITHIN_S = 1.0  # a report of arrival waits this long for a fix in the cell
 _log = structlog.get_logger("asv_agent.mission")
 
 
@@ -160,9 +162,9 @@ class MissionDaemon:
                 "stop",
                 reason=self._stop_reason,
                 steps=summary.steps,
-                coverage=summary.coverage,
-                t_eff=summary.t_eff,
-                avg_idleness=summary.avg_idleness,
+                coverage=_finite_or_none(summary.coverage),
+                t_eff=_finite_or_none(summary.t_eff),
+                avg_idleness=_finite_or_none(summary.avg_idleness),
                 rejections=self.rejections,
                 fallbacks=self.fallbacks,
                 samples=self.samples,
@@ -251,6 +253,9 @@ class MissionDaemon:
         """Upload the best candidate; on a rejection, fall back to the next one."""
         for rank, waypoint in enumerate(record.candidates):
             result = await self._upload(waypoint)
+            while not result.accepted and not self.link.telemetry.connected:
+                # The link went down under the upload: no refusal, the same one once it is back.
+                result = await self._upload(waypoint)
             if result.accepted:
                 self._retry_s = self.mission.retry_initial_s
                 return waypoint, result
@@ -278,6 +283,8 @@ class MissionDaemon:
     async def _upload(self, waypoint: Waypoint) -> UploadResult:
         if self._stop.is_set():
             raise MissionStopped
+        await self._wait_for_link()  # nothing is sent into a link known to be down
+        self._on_tick()
         result = await self.link.upload_waypoint(
             waypoint.lat_deg,
             waypoint.lon_deg,
@@ -323,8 +330,10 @@ class MissionDaemon:
         self._retry_s = min(retry_s * 2, self.mission.retry_max_s)
 
     async def _travel(self, waypoint: Waypoint, upload: UploadResult) -> bool:
-        """Wait until the waypoint is reached, handling whatever happens on the way."""
-        self._last_good_fix = None
+        """Wait until the waypoint is reached, handling whatever happens on the way.
+
+        The last good fix is kept from the leg before (the arrival's): a jump at the very start
+        of a leg is then a jump too, not the first fix of the leg."""
         while True:
             leg_s = self._scaled(self.mission.leg_timeout_s)
             reach = asyncio.create_task(self._wait_reached(upload.final_seq, leg_s))
@@ -339,18 +348,28 @@ class MissionDaemon:
                         "leg_timeout", "the waypoint was not reached in time; deciding again"
                     )
                     return False
-                if reached.source is ReachSource.DISTANCE and self.mission.loiter_s > 0:
-                    # Our GPS fallback fires on arrival; the vehicle's loiter is still running.
-                    await self._sleep(self._scaled(self.mission.loiter_s, floor_s=0.0))
-                    self._reached_at_s = time.monotonic()
-                self._event(
-                    "reached",
-                    step=self.step,
-                    target=[waypoint.row, waypoint.col],
-                    source=reached.source.value,
-                    distance_m=reached.distance_m,
+                if await self._fix_in_cell(waypoint):
+                    if reached.source is ReachSource.DISTANCE and self.mission.loiter_s > 0:
+                        # Our GPS fallback fires on arrival; the vehicle's loiter still runs.
+                        await self._sleep(self._scaled(self.mission.loiter_s, floor_s=0.0))
+                        self._reached_at_s = time.monotonic()
+                    self._event(
+                        "reached",
+                        step=self.step,
+                        target=[waypoint.row, waypoint.col],
+                        source=reached.source.value,
+                        distance_m=reached.distance_m,
+                    )
+                    return True
+                # The autopilot says it got there, our own fix puts the boat in another cell
+                # (a GPS offset that outlasted the jump check, a spoofed report): that word
+                # alone makes no visit. Send the leg again, after a pause against a busy loop.
+                self._alert(
+                    "reach_disputed",
+                    "the autopilot reports the waypoint reached, the GPS fix is in another "
+                    "cell; sending the leg again",
                 )
-                return True
+                await self._sleep(self._scaled(self.mission.retry_initial_s, floor_s=0.05))
             result = await self._upload(waypoint)  # the same leg again, from where it stands
             if not result.accepted:
                 self.rejections += 1
@@ -364,6 +383,27 @@ class MissionDaemon:
                 )
                 return False
             upload = result
+
+    async def _wait_for_link(self) -> None:
+        """Return at once while the autopilot is heard; else alert and wait for its heartbeat."""
+        if self.link.telemetry.connected:
+            return
+        self._alert("link_lost", "no heartbeat from the autopilot; waiting")
+        await self._wait_for(lambda t: t.connected)
+        self._event("link_restored", step=self.step)
+
+    async def _fix_in_cell(self, waypoint: Waypoint) -> bool:
+        """Whether our GPS fix puts the boat in the waypoint's cell, waiting a moment for it:
+        a position report can come just after the report of arrival."""
+        georef = self.scenario.grid.georef
+
+        def inside(t: Telemetry) -> bool:
+            if t.lat_deg is None or t.lon_deg is None:
+                return False
+            row, col = georef.cell_of_latlon(t.lat_deg, t.lon_deg)
+            return (int(row), int(col)) == (waypoint.row, waypoint.col)
+
+        return await self.link.wait_telemetry(inside, FIX_AGREES_WITHIN_S) is not None
 
     async def _wait_reached(self, seq: int | None, timeout_s: float):
         event = await self.link.wait_reached(
@@ -392,10 +432,19 @@ class MissionDaemon:
         """Wait out a link loss, GPS loss or jump, or an operator; True if the leg must be
         uploaded again."""
         if not telemetry.connected:
-            self._alert("link_lost", "no heartbeat from the autopilot; waiting")
-            await self._wait_for(lambda t: t.connected)
+            await self._wait_for_link()
             self._last_good_fix = None  # the boat may have moved while we could not see it
-            self._event("link_restored", step=self.step)
+            return True
+        if not telemetry.armed:
+            # A reboot or a person disarmed the vehicle, and arming it is a person's decision.
+            # Arming is the signal to go, as at the start: the mode the vehicle is in now may
+            # be its boot mode, not an operator's choice, so the daemon forgets the mode it
+            # had commanded and takes the boat again once it is armed.
+            self._alert("disarmed", "the vehicle is disarmed; waiting for it to be armed")
+            await self._wait_for(lambda t: t.armed and t.connected)
+            self._commanded_mode = None
+            self._last_good_fix = None
+            self._event("armed", step=self.step, mode=self.link.telemetry.flight_mode.value)
             return True
         if self._operator_has_vehicle(telemetry):
             self._event("pause", step=self.step, mode=telemetry.flight_mode.value)
@@ -406,10 +455,12 @@ class MissionDaemon:
             self._event("resume", step=self.step)
             return True
         if not self._gps_ok(telemetry):
+            # Fixes also stop when the whole link does, which it reports only later.
             self._alert("gps_lost", "no GPS fix; holding until it comes back")
             await self._command_mode(FlightMode.HOLD, why="GPS lost")
-            await self._wait_for(self._gps_ok)
-            self._event("gps_restored", step=self.step, **_fix_record(self.link.telemetry))
+            fixed = await self._wait_for(lambda t: self._gps_ok(t) or not t.connected)
+            if self._gps_ok(fixed):
+                self._event("gps_restored", step=self.step, **_fix_record(fixed))
             return True
         if not self._position_trusted(telemetry):
             self._alert("gps_jump", "the position jumped; holding until it settles")
@@ -462,16 +513,23 @@ class MissionDaemon:
             )
             for name, value in values.items()
         ]
+        retry_s = None
         while True:
             try:
                 added = self.store.add(samples)
                 break
             except StoreFull as error:
-                # Keep the samples in memory and the boat still until the store takes them.
-                self._alert("store_full", f"cannot write samples ({error}); holding")
-                if not self._operator_has_vehicle(self.link.telemetry):
-                    await self._command_mode(FlightMode.HOLD, why="data store full")
-                await self._sleep(self._scaled(self.mission.retry_initial_s, floor_s=0.05))
+                # Keep the samples in memory and the boat still until the store takes them:
+                # one alert and one hold, then retries with a growing pause.
+                if retry_s is None:
+                    self._alert("store_full", f"cannot write samples ({error}); holding")
+                    if not self._operator_has_vehicle(self.link.telemetry):
+                        await self._command_mode(FlightMode.HOLD, why="data store full")
+                    retry_s = self.mission.retry_initial_s
+                await self._sleep(self._scaled(retry_s, floor_s=0.05))
+                retry_s = min(retry_s * 2, self.mission.retry_max_s)
+        if retry_s is not None:
+            self._event("storage_restored", step=self.step)
         self.samples += added
         self._event(
             "sample",
@@ -623,11 +681,18 @@ class MissionDaemon:
                 return telemetry
 
     async def _sleep(self, seconds: float) -> None:
-        try:
-            await asyncio.wait_for(self._stop.wait(), max(seconds, 0.0))
-        except TimeoutError:
-            return
-        raise MissionStopped
+        """Wait, in slices of at most a second that each tick the watchdog; a stop ends it."""
+        deadline = time.monotonic() + max(seconds, 0.0)
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return
+            try:
+                await asyncio.wait_for(self._stop.wait(), min(remaining, WATCHDOG_SLICE_S))
+            except TimeoutError:
+                self._on_tick()
+                continue
+            raise MissionStopped
 
     def _alert(self, kind: str, message: str) -> None:
         self.alerts += 1
@@ -679,6 +744,11 @@ class MissionDaemon:
             trajectory=[divmod(c, n_cols) for c in self.trajectory],
             **values,
         )
+
+
+def _finite_or_none(value: float) -> float | None:
+    """JSON has no NaN: a metric that does not exist yet (no step flown) is null."""
+    return value if math.isfinite(value) else None
 
 
 def _fix_record(t: Telemetry) -> dict:

@@ -12,6 +12,8 @@ from collections.abc import Iterable, Iterator
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 
+from asv_agent.errors import InputError
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS samples (
     mission_id   TEXT    NOT NULL,
@@ -54,26 +56,28 @@ class StoreFull(Exception):
 
 def open_existing(path: str | Path) -> SampleStore:
     """Open a store that must already exist (for reading it): InputError if it does not."""
-    from asv_agent.errors import InputError
-
     path = Path(path)
     if not path.is_file():
         raise InputError(str(path), "no samples database here")
-    try:
-        return SampleStore(path)
-    except sqlite3.DatabaseError as error:
-        raise InputError(str(path), f"not a samples database ({error})") from None
+    return SampleStore(path)
 
 
 class SampleStore:
     def __init__(self, path: str | Path) -> None:
+        """Open (or create) the store; InputError naming the file if SQLite cannot, e.g. when
+        the file is not a database or the disk is already full."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(self.path, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        # FULL: a commit survives a power cut, not only a crash of the process.
-        self._db.execute("PRAGMA synchronous=FULL")
-        self._db.execute(SCHEMA)
+        try:
+            self._db.execute("PRAGMA journal_mode=WAL")
+            # FULL: a commit survives a power cut, not only a crash of the process.
+            self._db.execute("PRAGMA synchronous=FULL")
+            self._db.execute(SCHEMA)
+        except sqlite3.DatabaseError as error:
+            self._db.close()
+            problem = f"cannot open the samples database ({error})"
+            raise InputError(str(self.path), problem) from None
 
     def add(self, samples: Iterable[Sample]) -> int:
         """Commit samples in one transaction; returns how many were new."""

@@ -33,7 +33,7 @@ from asv_agent.sim.config import Endpoint, SimConfig
 from asv_agent.sim.link import UdpLink
 from asv_agent.sim.mission import MissionItem
 from asv_agent.sim.modes import Mode, mode_from_name
-from asv_agent.sim.vehicle import Vehicle
+from asv_agent.sim.vehicle import Instruction, Vehicle
 
 MAX_CATCH_UP_WALL_S = 0.5
 MIN_TICK_WALL_S = 0.02
@@ -156,9 +156,23 @@ class SimulatedAutopilot:
     def boot_count(self) -> int:
         return self.vehicle.boot_count
 
+    @property
+    def instructions(self) -> list[Instruction]:
+        """Every command and complete mission upload received, in order, with its answer."""
+        return list(self.vehicle.instructions)
+
+    @property
+    def started_monotonic_s(self) -> float:
+        """time.monotonic() when the simulator started: `Instruction.wall_s` counts from it."""
+        return self._start_wall
+
     def set_mode_as_operator(self, mode: Mode | str) -> None:
         """Switch mode as a pilot with a transmitter would (no command, no ack)."""
         self._send(self.vehicle.set_mode_as_operator(mode_from_name(mode)))
+
+    def set_armed_as_operator(self, armed: bool = True) -> None:
+        """Arm (or disarm) as a pilot with a transmitter would (no command, no ack)."""
+        self._send(self.vehicle.set_armed_as_operator(armed))
 
     def reboot(self) -> None:
         """Reboot the autopilot now (mission cleared, disarmed, boot mode)."""

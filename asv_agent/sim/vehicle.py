@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import replace
+from collections import deque
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -46,6 +47,25 @@ MISSION_MESSAGES = frozenset(
 )
 FORCE_ARM_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that skips the arming checks
 STATION_KEEPING_M = 2.0  # dead band around a held point: the motors idle inside it
+INSTRUCTIONS_KEPT = 100_000  # the record of what the vehicle was told keeps the latest
+
+
+@dataclass(frozen=True)
+class Instruction:
+    """One thing the vehicle was told, and its answer, like a line of an autopilot's log.
+
+    `kind` is "command" (COMMAND_LONG/INT with param1…param4; the SET_MODE message as
+    MAV_CMD_DO_SET_MODE with base and custom mode, MISSION_SET_CURRENT as
+    MAV_CMD_DO_SET_MISSION_CURRENT with the seq) or "mission" (a complete upload, `items` as
+    received; a clear has none). `result` is a MAV_RESULT or a MAV_MISSION_RESULT.
+    """
+
+    wall_s: float  # the simulator's wall clock: seconds since it started
+    kind: str
+    command: int  # the MAV_CMD of a command; 0 for a mission
+    result: int
+    params: tuple[float, ...] = ()
+    items: tuple[MissionItem, ...] = ()
 
 
 class Vehicle:
@@ -73,6 +93,7 @@ class Vehicle:
         self.uploads_accepted = 0
         self.uploads_rejected = 0
         self.reached: list[tuple[int, float]] = []  # (seq, sim time) of every reached item
+        self.instructions: deque[Instruction] = deque(maxlen=INSTRUCTIONS_KEPT)
         self.stream_intervals_s: dict[int, float | None] = dict(telemetry.DEFAULT_INTERVALS_S)
         self.stream_intervals_s[mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT] = (
             config.sensor_interval_wall_s
@@ -239,6 +260,12 @@ class Vehicle:
         self._enter_mode(mode, checked=False)
         return self._take_outbox()
 
+    def set_armed_as_operator(self, armed: bool) -> list:
+        """Arm or disarm as a pilot would with the transmitter's switch (the arming checks
+        apply, as they do to a pilot)."""
+        self._arm(armed, force=False)
+        return self._take_outbox()
+
     def reboot(self) -> list:
         """Restart the autopilot: mission cleared, disarmed, boot mode, boot time reset, and
         silent for reboot_duration_s."""
@@ -283,8 +310,12 @@ class Vehicle:
             self._on_command(msg)
         elif kind == "SET_MODE":
             result = self._set_mode_from_base_custom(int(msg.base_mode), int(msg.custom_mode), 0)
+            mode = (float(msg.base_mode), float(msg.custom_mode))
+            self._note_command(mavlink.MAV_CMD_DO_SET_MODE, result, mode)
             self._emit(self._command_ack(msg, mavlink.MAVLINK_MSG_ID_SET_MODE, result))
         elif kind == "MISSION_SET_CURRENT":
+            accepted = mavlink.MAV_RESULT_ACCEPTED
+            self._note_command(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, accepted, (float(msg.seq),))
             self._set_current(int(msg.seq))
             self._emit(*self.stream(mavlink.MAVLINK_MSG_ID_MISSION_CURRENT))
         elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
@@ -312,6 +343,7 @@ class Vehicle:
         else:
             lat, lon = float(msg.param5), float(msg.param6)
         result = self._run_command(command, p, lat, lon, msg)
+        self._note_command(command, result, tuple(p))
         if result is not None:
             self._emit(self._command_ack(msg, command, result))
         if command == mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and result == 0:
@@ -365,6 +397,9 @@ class Vehicle:
         if command == mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
             return ok if round(p[0]) == 1 else mavlink.MAV_RESULT_UNSUPPORTED
         return mavlink.MAV_RESULT_UNSUPPORTED
+
+    def _note_command(self, command: int, result: int, params: tuple[float, ...]) -> None:
+        self.instructions.append(Instruction(self._wall_s, "command", command, result, params))
 
     def _command_ack(self, msg, command: int, result: int):
         return mavlink.MAVLink_command_ack_message(
@@ -473,6 +508,11 @@ class Vehicle:
         return tuple(replace(item, current=int(item.seq == current)) for item in items)
 
     def accept_upload(self, items: tuple[MissionItem, ...]) -> int:
+        result = self._install_upload(items)
+        self.instructions.append(Instruction(self._wall_s, "mission", 0, result, items=items))
+        return result
+
+    def _install_upload(self, items: tuple[MissionItem, ...]) -> int:
         navigable = items[self.first_mission_seq :]
         for item in navigable:
             if item.has_position:
@@ -493,6 +533,8 @@ class Vehicle:
         return mavlink.MAV_MISSION_ACCEPTED
 
     def clear_mission(self) -> None:
+        accepted = mavlink.MAV_MISSION_ACCEPTED
+        self.instructions.append(Instruction(self._wall_s, "mission", 0, accepted))
         self.items = ()
         self.runner = None
         self._emit(*self.stream(mavlink.MAVLINK_MSG_ID_MISSION_CURRENT))
