@@ -15,6 +15,7 @@ that this code does not produce.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import warnings
 import zipfile
@@ -83,6 +84,13 @@ def _load_scripted(
         raise InputError(source, "no such model file")
     if not zipfile.is_zipfile(path):
         raise InputError(source, "is not a TorchScript model (not a torch.jit.save archive)")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()  # every entry's CRC-32: flipped bits in the weights
+    except (zipfile.BadZipFile, OSError, EOFError) as error:
+        raise InputError(source, f"is a damaged archive ({error})") from None
+    if damaged is not None:
+        raise InputError(source, f"is damaged: entry {damaged!r} fails its CRC-32 check")
     extra = {MODEL_CARD_FILE: ""}
     try:
         with quiet_torchscript():
@@ -127,6 +135,12 @@ def _check_card(card: Any, source: str) -> None:
         raise InputError(source, problem, "actions")
 
 
+def card_sha256(card: dict[str, Any]) -> str:
+    """The hash of a model card, independent of key order and whitespace."""
+    canonical = json.dumps(card, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
 class DqnPolicy:
     """Ranks the actions by the network's scores, illegal moves last.
 
@@ -152,6 +166,11 @@ class DqnPolicy:
         self.card = card or {}
         self.device = torch.device(device)
         self._renderer: Rgb2Renderer | None = None
+
+    @property
+    def card_sha256(self) -> str | None:
+        """SHA-256 of the model card (canonical JSON): the mission log names the model by it."""
+        return card_sha256(self.card) if self.card else None
 
     def reset(self, scenario: Scenario, start_cells: np.ndarray, seed: int) -> None:
         self._renderer = None
@@ -200,6 +219,7 @@ class QLookaheadPolicy:
         )
         self.name = f"{base.name}+lookahead{depth}"
         self.card = base.card
+        self.card_sha256 = base.card_sha256
 
     def reset(self, scenario: Scenario, start_cells: np.ndarray, seed: int) -> None:
         from asv_agent.patrol.actions import transition_tables

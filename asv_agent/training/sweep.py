@@ -11,10 +11,12 @@ reporting seed 0).
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from pathlib import Path
 
 import optuna
+import sqlalchemy
 
 from asv_agent.lake.scenario import Scenario
 from asv_agent.training.config import TrainConfig
@@ -63,6 +65,23 @@ def objective(scenario: Scenario, base: TrainConfig, runs_dir: Path):
     return run_trial
 
 
+def open_storage(url: str) -> optuna.storages.BaseStorage | str:
+    """SQLite is shared by several worker processes: let a writer wait for the lock
+    (SQLite's default of 5 s is too short while another worker commits a trial)."""
+    if not url.startswith("sqlite:"):
+        return url
+    # Two workers starting together can both try to create the schema; the loser sees the
+    # other's tables a moment later.
+    for attempt in range(5):
+        try:
+            return optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+        except sqlalchemy.exc.SQLAlchemyError:
+            if attempt == 4:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
+
+
 def run_sweep(
     scenario: Scenario,
     base: TrainConfig,
@@ -76,7 +95,7 @@ def run_sweep(
     """Run `trials` trials of the shared study (created on first use); returns the study."""
     study = optuna.create_study(
         study_name=study_name,
-        storage=storage,
+        storage=open_storage(storage),
         direction="maximize",
         load_if_exists=True,
         sampler=optuna.samplers.TPESampler(seed=seed),

@@ -95,11 +95,6 @@ def flip_a_weight_byte(model: Path, out: Path) -> None:
     out.write_bytes(bytes(data))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="asv_agent/policy/dqn.py does not check the archive's CRC-32s: flipped bits in the "
-    "weights load silently (zipfile.ZipFile(path).testzip() names the damaged entry)",
-)
 def test_model_with_a_flipped_bit_in_its_weights_is_refused(tmp_path, model_file):
     bad = tmp_path / "flipped.pt"
     flip_a_weight_byte(model_file, bad)
@@ -187,14 +182,7 @@ async def test_corrupted_mission_log_is_kept_untouched_and_a_new_mission_starts(
     [
         "garbage-line-in-the-middle",
         "a-visit-overwritten",
-        pytest.param(
-            "a-visit-off-the-grid",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="asv_agent/replay does not check that visited cells lie on the grid: "
-                "episode_metrics raises ValueError (a traceback, exit 1)",
-            ),
-        ),
+        "a-visit-off-the-grid",
     ],
 )
 def test_replay_of_a_corrupted_mission_log_is_one_line_naming_it(
