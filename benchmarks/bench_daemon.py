@@ -98,6 +98,10 @@ def decision_compute(records: list[dict], policy_name: str) -> list[float]:
     next_cell, legal = transition_tables(scenario.grid.visitable)
     inside = scenario.grid.visitable.ravel()
     policy = make_policy(policy_name, scenario)
+    if hasattr(policy, "card"):
+        import torch
+
+        torch.set_num_threads(1)  # as the daemon does (asv_agent/mission/service.py)
     history = VisitHistory(scenario)
     history.reset(np.array([cells[0]]))
     policy.reset(scenario, np.array([cells[0]]), 0)
