@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -60,13 +61,7 @@ def test_bad_config_names_file_and_field_and_exits_2(tmp_path, capsys, text, fie
 
 
 def test_model_made_for_another_scenario_is_refused(tmp_path, capsys):
-    from asv_agent.lake.catalog import load_scenario
-
-    export = pytest.importorskip("asv_agent.training.export")
-    model = tmp_path / "homogeneous.pt"
-    if not hasattr(export, "export_untrained"):
-        pytest.skip("the training package has no untrained export helper")
-    export.export_untrained(load_scenario("ypacarai-homogeneous"), model)
+    model = Path(__file__).resolve().parents[2] / "models" / "ddqn-ypacarai-homogeneous.pt"
     code, err = run_with(tmp_path, f"scenario: ypacarai-nonhomogeneous\npolicy: {model}\n", capsys)
     assert code == 2 and ": policy:" in err and "was trained for scenario" in err
 
