@@ -194,7 +194,7 @@ install_files() {
     # Trained models and the deployment notes, when the checkout has them.
     if compgen -G "$CHECKOUT/models/*.pt" >/dev/null; then
         mkdir -p "$prefix/models"
-        cp -f "$CHECKOUT"/models/* "$prefix/models/"
+        cp -f "$CHECKOUT"/models/*.pt "$prefix/models/"  # the shipped models only
         chmod -R a+rX,go-w "$prefix/models"
     fi
     mkdir -p "$prefix/docs"

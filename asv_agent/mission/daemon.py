@@ -361,15 +361,17 @@ class MissionDaemon:
                         distance_m=reached.distance_m,
                     )
                     return True
-                # The autopilot says it got there, our own fix puts the boat in another cell
-                # (a GPS offset that outlasted the jump check, a spoofed report): that word
-                # alone makes no visit. Send the leg again, after a pause against a busy loop.
-                self._alert(
-                    "reach_disputed",
-                    "the autopilot reports the waypoint reached, the GPS fix is in another "
-                    "cell; sending the leg again",
-                )
-                await self._sleep(self._scaled(self.mission.retry_initial_s, floor_s=0.05))
+                # The autopilot says it got there, our own fix does not: the GPS went (handled
+                # as such), or it puts the boat in another cell (an offset that outlasted the
+                # jump check, a spoofed report). That word alone makes no visit: send the leg
+                # again, after a pause against a busy loop.
+                if not await self._handle_interruption(self.link.telemetry, upload):
+                    self._alert(
+                        "reach_disputed",
+                        "the autopilot reports the waypoint reached, the GPS fix is in another "
+                        "cell; sending the leg again",
+                    )
+                    await self._sleep(self._scaled(self.mission.retry_initial_s, floor_s=0.05))
             result = await self._upload(waypoint)  # the same leg again, from where it stands
             if not result.accepted:
                 self.rejections += 1
@@ -423,7 +425,8 @@ class MissionDaemon:
             self._on_tick()
             telemetry = self.link.telemetry
             self._note_mode(telemetry)
-            if done and self._position_trusted(telemetry):
+            # An arrival is judged on a current, trusted fix; without one, the GPS first.
+            if done and self._gps_ok(telemetry) and self._position_trusted(telemetry):
                 return False
             if await self._handle_interruption(telemetry, upload):
                 return True

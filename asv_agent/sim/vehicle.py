@@ -48,6 +48,7 @@ MISSION_MESSAGES = frozenset(
 FORCE_ARM_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that skips the arming checks
 STATION_KEEPING_M = 2.0  # dead band around a held point: the motors idle inside it
 INSTRUCTIONS_KEPT = 100_000  # the record of what the vehicle was told keeps the latest
+MAX_SPEED_MPS = 50.0  # no hull goes faster, and GLOBAL_POSITION_INT's cm/s fit in an int16
 
 
 @dataclass(frozen=True)
@@ -160,9 +161,8 @@ class Vehicle:
             self._apply_scheduled_faults()
             target, speed = self._steering()
             drive = target is not None and self.armed and self.battery_remaining > 0
-            self.boat = step(
-                self.boat, target if drive else None, h, self.config.boat, speed or self._speed
-            )
+            speed_mps = min(speed or self._speed, MAX_SPEED_MPS)  # whatever it was told
+            self.boat = step(self.boat, target if drive else None, h, self.config.boat, speed_mps)
             self._drain_battery(h)
         return self._take_outbox()
 
@@ -377,7 +377,7 @@ class Vehicle:
         if command == mavlink.MAV_CMD_DO_SET_HOME:
             if p[0] >= 0.5:
                 self.home_local = self.boat.position
-            elif math.isfinite(lat) and math.isfinite(lon) and (lat, lon) != (0.0, 0.0):
+            elif _is_position(lat, lon) and (lat, lon) != (0.0, 0.0):
                 self.home_local = self.frame.to_local(lat, lon)
             else:
                 return mavlink.MAV_RESULT_DENIED
@@ -445,9 +445,7 @@ class Vehicle:
         return mavlink.MAV_RESULT_ACCEPTED
 
     def _reposition(self, speed_mps: float, lat: float, lon: float) -> int:
-        if not (math.isfinite(lat) and math.isfinite(lon)) or not (
-            -90 <= lat <= 90 and -180 <= lon <= 180
-        ):
+        if not _is_position(lat, lon):
             return mavlink.MAV_RESULT_DENIED
         # PX4 repositions in Hold (AUTO_LOITER); ArduPilot in GUIDED.
         self._enter_mode(Mode.HOLD if self.flavour is Flavour.PX4 else Mode.GUIDED, checked=False)
@@ -457,9 +455,11 @@ class Vehicle:
 
     def _on_position_target(self, msg) -> None:
         ignore_position = mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE
+        lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
         if self.mode is not Mode.GUIDED or int(msg.type_mask) & ignore_position:
             return
-        self.guided_target = self.frame.to_local(msg.lat_int / 1e7, msg.lon_int / 1e7)
+        if _is_position(lat, lon):
+            self.guided_target = self.frame.to_local(lat, lon)
 
     def _set_interval(self, msg_id: int, interval_us: float) -> int:
         if msg_id not in telemetry.DEFAULT_INTERVALS_S:
@@ -635,3 +635,8 @@ class Vehicle:
     def _take_outbox(self) -> list:
         out, self._outbox = self._outbox, []
         return out
+
+
+def _is_position(lat_deg: float, lon_deg: float) -> bool:
+    """A WGS84 position in degrees (a home or a target off the globe cannot be reported)."""
+    return -90 <= lat_deg <= 90 and -180 <= lon_deg <= 180  # False for NaN too

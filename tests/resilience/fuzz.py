@@ -47,6 +47,11 @@ INTEGER_RANGES = {
 SPECIAL_FLOATS = (math.nan, math.inf, -math.inf, 0.0, -0.0, 3.4e38, -3.4e38, 1e-45)
 ARDUPILOT_ROVER_MODE_NUMBERS = (0, 4, 10, 11, 15)
 ALLOWED_LOOPBACK = "127.0.0.1"
+STREAMED_IDS = (
+    float(mavlink.MAVLINK_MSG_ID_HOME_POSITION),
+    float(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT),
+    float(mavlink.MAVLINK_MSG_ID_MISSION_CURRENT),
+)
 # The kinds of datagram and how often each is drawn.
 DATAGRAM_KINDS = {
     "random_bytes": 3,
@@ -212,7 +217,9 @@ def _meaningful_values(message: str, name: str, peer: tuple[int, int]) -> tuple:
         ("MISSION_ITEM_INT", "command"): (mavlink.MAV_CMD_NAV_WAYPOINT,),
     }
     if message in ("COMMAND_LONG", "COMMAND_INT") and name.startswith("param"):
-        return (0.0, 1.0, 2.0, math.nan)
+        # Flags, and for the stream commands a message id and a 1 ms interval: every streamed
+        # message of the vehicle's state gets packed again and again.
+        return (0.0, 1.0, 2.0, math.nan, *STREAMED_IDS, 1000.0)
     return table.get((message, name), ())
 
 

@@ -16,12 +16,15 @@ import subprocess
 import time
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from structlog.testing import capture_logs
 
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.mission.dry_run import free_udp_port, start_simulator
 from asv_agent.sim.autopilot import SimulatedAutopilotThread
 from asv_agent.sim.config import Endpoint, SimConfig
 from asv_agent.sim.modes import Mode
+from asv_agent.sim.telemetry import DEFAULT_INTERVALS_S
+from asv_agent.sim.vehicle import MAX_SPEED_MPS, Vehicle
 from tests.mission.harness import flying, write_daemon_config
 from tests.mission.test_service_process import mission_events, start_daemon
 from tests.resilience.checks import (
@@ -31,6 +34,7 @@ from tests.resilience.checks import (
     assert_vehicle_told_nothing_wrong,
 )
 from tests.resilience.fuzz import Fuzzer, FuzzSender
+from tests.sim.sim_helpers import CoreGroundStation
 
 SCENARIO = load_scenario("ypacarai-nonhomogeneous")
 SPEEDUP = 1000.0  # what start_daemon passes as --time-scale
@@ -116,16 +120,36 @@ def test_fuzz_on_the_simulators_port_leaves_it_running_and_answering(tmp_path):
         start_armed=True,
         seed=SEED,
     )
-    with SimulatedAutopilotThread(config) as thread:
+    with capture_logs() as logged, SimulatedAutopilotThread(config) as thread:
         vehicle = thread.sim
         port = vehicle.listen_ports[0]
         fuzz = FuzzSender(Fuzzer(SEED, spoof_types=None), port, 4 * DATAGRAMS, FUZZ_FOR_S)
         fuzz.start().wait(FUZZ_FOR_S + 30)
         assert fuzz.done
+        time.sleep(max(DEFAULT_INTERVALS_S.values()))  # every stream sent the fuzzed state
         assert vehicle.running
         assert all(math.isfinite(x) for x in vehicle.position_deg)
         assert answers_a_parameter_request(port)
     assert sum(fuzz.sent.values()) == 4 * DATAGRAMS
+    failures = [e for e in logged if e["event"] in ("sim.tick_failed", "sim.message_failed")]
+    assert not failures  # not even one caught by the simulator's guard
+
+
+def test_what_the_fuzz_found_leaves_every_message_of_the_simulator_packable():
+    """Two commands that fuzzing found stopping the simulator's clock: a home off the globe
+    (HOME_POSITION's latitude overflowed its int32) and an absurd speed (GLOBAL_POSITION_INT's
+    velocity overflowed its int16)."""
+    gcs = CoreGroundStation(Vehicle(SimConfig(scenario=SCENARIO, start_armed=True, seed=SEED)))
+    assert gcs.command(mavlink.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 500.0, 900.0) != 0
+    assert gcs.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, 1e6) == 0
+    lat, lon = gcs.vehicle.position_deg
+    assert gcs.command(mavlink.MAV_CMD_DO_REPOSITION, 0, 0, 0, 0, lat + 0.5, lon) == 0
+    gcs.run(600.0)
+    encoder = mavlink.MAVLink(None)
+    for msg_id in DEFAULT_INTERVALS_S:
+        for msg in gcs.vehicle.stream(msg_id):
+            msg.pack(encoder)  # raises struct.error for a field out of its range
+    assert gcs.vehicle.boat.speed_mps <= MAX_SPEED_MPS
 
 
 def answers_a_parameter_request(port: int, timeout_s: float = 10.0) -> bool:
