@@ -1,7 +1,7 @@
 """What each speed choice of the trainer buys, measured: updates, threads, collection, epochs.
 
 - one DDQN gradient step (3 forward passes, 1 backward, Adam) per network and batch size, with
-  1 and 2 torch threads;
+  1 and 2 torch threads, and again while another process keeps one core busy;
 - environment steps per second of the collection loop (batched simulator, ε-greedy forward
   pass, replay insertion) per number of environments, without updates;
 - the wall time of one epoch for the paper's schedule (Algorithm 1: one environment, one
@@ -20,6 +20,7 @@ import dataclasses
 import json
 import os
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -78,6 +79,24 @@ def bench_updates(scenario, networks, batch_sizes, threads, repeats) -> list[dic
                     flush=True,
                 )
     return rows
+
+
+def bench_with_neighbour(scenario, repeats) -> list[dict]:
+    """Update times, 1 vs 2 threads, while another process keeps one core busy.
+
+    This is the normal state of a shared 2-core machine (and of a boat computer running the
+    mission daemon next to a training job).
+    """
+    neighbour = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)
+        return [
+            {**row, "neighbour": "one busy core"}
+            for row in bench_updates(scenario, ["paper-cnn", "ego-dueling"], [128], [1, 2], repeats)
+        ]
+    finally:
+        neighbour.kill()
+        neighbour.wait()
 
 
 def bench_collection(scenario, n_envs_list, repeats) -> list[dict]:
@@ -152,6 +171,7 @@ def main() -> None:
         "updates": bench_updates(
             scenario, networks, [32, 128] if args.quick else [32, 64, 128, 256], [1, 2], repeats
         ),
+        "updates_with_a_busy_neighbour": bench_with_neighbour(scenario, repeats),
         "collection": bench_collection(scenario, [1, 16, 64], repeats),
         "epochs": bench_epochs(scenario, repeats),
         "load_average_at_end": os.getloadavg(),
