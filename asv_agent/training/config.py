@@ -211,7 +211,7 @@ PRESETS: dict[str, TrainConfig] = {
         eval_every_epochs=10,
     ),
     "tiny": TrainConfig(
-        network="paper-net2",
+        network="ego-cnn",
         epochs=12,
         n_envs=8,
         update_every=1,

@@ -143,7 +143,7 @@ def write_lake_csv(path) -> str:
 def test_train_export_and_evaluate_from_the_command_line(tmp_path, capsys):
     grid = write_lake_csv(tmp_path / "lake.csv")
     run = tmp_path / "runs" / "cli"
-    args = ["train", "--grid-csv", grid, "--preset", "tiny", "--network", "ego-cnn"]
+    args = ["train", "--grid-csv", grid, "--preset", "tiny"]
     assert (
         main(
             [

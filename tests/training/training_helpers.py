@@ -27,5 +27,5 @@ def other_lake() -> Scenario:
 
 
 def tiny_config(**changes) -> TrainConfig:
-    """The `tiny` preset with the egocentric network: it learns the small lake in seconds."""
-    return dataclasses.replace(preset("tiny"), network="ego-cnn", **changes)
+    """The `tiny` preset (egocentric network, 8 environments): learns the small lake in seconds."""
+    return dataclasses.replace(preset("tiny"), **changes)
