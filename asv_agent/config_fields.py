@@ -60,14 +60,24 @@ class FieldReader:
     def fail(self, field_name: str | None, problem: str) -> InputError:
         return InputError(self.source, problem, field_name)
 
+    def unknown(self, field_name: str, allowed: tuple[str, ...]) -> InputError:
+        """The error for a key that a mapping does not allow (a subclass may word it its way)."""
+        return self.fail(field_name, f"unknown field (known: {', '.join(sorted(allowed))})")
+
+    def out_of_range(
+        self, field_name: str, value: float, low: float | None, high: float | None
+    ) -> InputError:
+        """The error for a number outside [low, high] (a subclass may word it its way)."""
+        bounds = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        return self.fail(field_name, f"must be within {bounds}, not {value!r}")
+
     def mapping(self, value: Any, name: str | None, allowed: Iterable[str]) -> Mapping[str, Any]:
         if not isinstance(value, Mapping):
             raise self.fail(name, f"must be a mapping, not {type(value).__name__}")
-        allowed = set(allowed)
+        allowed = tuple(allowed)
         for key in value:
             if key not in allowed:
-                where = f"{name}.{key}" if name else str(key)
-                raise self.fail(where, f"unknown field (known: {', '.join(sorted(allowed))})")
+                raise self.unknown(f"{name}.{key}" if name else str(key), allowed)
         return value
 
     def sequence(self, value: Any, name: str) -> list[Any]:
@@ -80,21 +90,50 @@ class FieldReader:
             raise self.fail(f"{name}.{key}" if name else key, "missing")
         return value[key]
 
+    @staticmethod
+    def optional(value: Mapping[str, Any], key: str, default: Any = None) -> Any:
+        """`value[key]`, or `default` where the key is absent or null."""
+        found = value.get(key)
+        return default if found is None else found
+
+    def only_with(
+        self, value: Mapping[str, Any], key: str, needed: str, name: str | None = None
+    ) -> None:
+        """Refuse `key` where the key it needs is absent or null."""
+        if key in value and value.get(needed) is None:
+            where = f"{name}.{key}" if name else key
+            raise self.fail(where, f"only applies together with '{needed}'")
+
     def number(
-        self, value: Any, name: str, low: float | None = None, high: float | None = None
+        self,
+        value: Any,
+        name: str,
+        low: float | None = None,
+        high: float | None = None,
+        *,
+        above: float | None = None,
+        finite: bool = False,
     ) -> float:
+        """A number within [low, high], and > `above` if given; `finite` also refuses ±inf."""
         if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
             raise self.fail(name, f"must be a number, not {value!r}")
+        if finite and math.isinf(value):
+            raise self.fail(name, f"must be a finite number, not {value!r}")
+        if above is not None and value <= above:
+            raise self.fail(name, f"must be > {above:g}, not {value!r}")
         if (low is not None and value < low) or (high is not None and value > high):
-            bounds = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-            raise self.fail(name, f"must be within {bounds}, not {value!r}")
+            raise self.out_of_range(name, value, low, high)
         return float(value)
 
-    def integer(self, value: Any, name: str, low: int | None = None) -> int:
+    def integer(
+        self, value: Any, name: str, low: int | None = None, high: int | None = None
+    ) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(name, f"must be an integer, not {value!r}")
         if low is not None and value < low:
             raise self.fail(name, f"must be ≥ {low}, not {value!r}")
+        if high is not None and value > high:
+            raise self.fail(name, f"must be ≤ {high}, not {value!r}")
         return value
 
     def boolean(self, value: Any, name: str) -> bool:
@@ -106,6 +145,10 @@ class FieldReader:
         if not isinstance(value, str) or not value.strip():
             raise self.fail(name, f"must be a non-empty string, not {value!r}")
         return value
+
+    def path(self, value: Any, name: str, base_dir: Path) -> Path:
+        """A non-empty string naming a file, resolved against `base_dir`."""
+        return (base_dir / self.text(value, name)).resolve()
 
     def choice(self, value: Any, name: str, choices: tuple[str, ...]) -> str:
         if value not in choices:

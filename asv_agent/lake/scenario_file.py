@@ -21,13 +21,12 @@ Paths are relative to the YAML file. An unknown key, a wrong type or a bad combi
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from asv_agent.config_fields import read_yaml_file
+from asv_agent.config_fields import FieldReader, read_yaml_file
 from asv_agent.errors import InputError
 from asv_agent.lake.importance import DEFAULT_ZONE_LEVEL
 from asv_agent.lake.scenario import PAPER_TABLE5, RewardConfig
@@ -82,150 +81,106 @@ def parse_scenario(
     """Check a parsed YAML document (a mapping) and resolve its paths against `base_dir`."""
     if not isinstance(document, dict):
         raise InputError(source, "a scenario file must be a mapping of keys to values")
-    fields = _Fields(document, source)
-    for key in document:
-        if key not in _KEYS:
-            raise InputError(source, f"unknown key; known keys are {', '.join(_KEYS)}", str(key))
+    r = _Reader(source)
+    top = r.mapping(document, None, _KEYS)
 
-    name = fields.text("name") or default_name
+    def path(key: str) -> Path | None:
+        value = r.optional(top, key)
+        return None if value is None else r.path(value, key, base_dir)
+
+    name = r.text(r.optional(top, "name", default_name), "name")
     if not _NAME.fullmatch(name):
-        raise InputError(source, "use letters, digits, '.', '_' and '-' only", "name")
-    shoreline, grid_csv = fields.path("shoreline", base_dir), fields.path("grid_csv", base_dir)
+        raise r.fail("name", "use letters, digits, '.', '_' and '-' only")
+    shoreline, grid_csv = path("shoreline"), path("grid_csv")
     if (shoreline is None) == (grid_csv is None):
-        raise InputError(source, "give exactly one of 'shoreline' and 'grid_csv'", "shoreline")
-    zones = fields.path("importance_zones", base_dir)
-    importance_csv = fields.path("importance_csv", base_dir)
+        raise r.fail("shoreline", "give exactly one of 'shoreline' and 'grid_csv'")
+    zones, importance_csv = path("importance_zones"), path("importance_csv")
     if zones is not None and importance_csv is not None:
         problem = "give at most one of 'importance_zones' and 'importance_csv'"
-        raise InputError(source, problem, "importance_csv")
-    fields.only_with("shore_margin_m", "shoreline", shoreline)
-    fields.only_with("origin", "grid_csv", grid_csv)
-    fields.only_with("importance_default_level", "importance_zones", zones)
+        raise r.fail("importance_csv", problem)
+    r.only_with(top, "shore_margin_m", "shoreline")
+    r.only_with(top, "origin", "grid_csv")
+    r.only_with(top, "importance_default_level", "importance_zones")
 
     return ScenarioSpec(
         name=name,
         source=source,
         shoreline=shoreline,
         grid_csv=grid_csv,
-        origin_latlon=_origin(fields),
-        cell_size_m=fields.number("cell_size_m", DEFAULT_CELL_SIZE_M, positive=True),
-        shore_margin_m=fields.number("shore_margin_m", DEFAULT_SHORE_MARGIN_M, low=0.0),
+        origin_latlon=_origin(r, r.optional(top, "origin")),
+        cell_size_m=r.number(
+            r.optional(top, "cell_size_m", DEFAULT_CELL_SIZE_M),
+            "cell_size_m",
+            above=0.0,
+            finite=True,
+        ),
+        shore_margin_m=r.number(
+            r.optional(top, "shore_margin_m", DEFAULT_SHORE_MARGIN_M),
+            "shore_margin_m",
+            low=0.0,
+            finite=True,
+        ),
         importance_zones=zones,
         importance_csv=importance_csv,
-        importance_default_level=fields.integer(
-            "importance_default_level", DEFAULT_ZONE_LEVEL, low=0, high=255
+        importance_default_level=r.integer(
+            r.optional(top, "importance_default_level", DEFAULT_ZONE_LEVEL),
+            "importance_default_level",
+            low=0,
+            high=255,
         ),
-        episode_steps=fields.integer("episode_steps", DEFAULT_EPISODE_STEPS, low=1),
-        reward=_reward(fields),
+        episode_steps=r.integer(
+            r.optional(top, "episode_steps", DEFAULT_EPISODE_STEPS), "episode_steps", low=1
+        ),
+        reward=_reward(r, r.optional(top, "reward")),
     )
 
 
-def _origin(fields: _Fields) -> tuple[float, float] | None:
-    origin = fields.mapping("origin", ("lat_deg", "lon_deg"))
-    if origin is None:
+def _origin(r: _Reader, value: Any) -> tuple[float, float] | None:
+    if value is None:
         return None
-    lat = origin.number("lat_deg", None, low=-80.0, high=84.0)  # UTM's latitudes
-    lon = origin.number("lon_deg", None, low=-180.0, high=180.0)
+    origin = r.mapping(value, "origin", ("lat_deg", "lon_deg"))
+    # UTM's latitudes
+    lat = r.number(r.required(origin, "lat_deg", "origin"), "origin.lat_deg", -80.0, 84.0)
+    lon = r.number(r.required(origin, "lon_deg", "origin"), "origin.lon_deg", -180.0, 180.0)
     return lat, lon
 
 
-def _reward(fields: _Fields) -> RewardConfig:
-    reward = fields.mapping("reward", ("config", "c_illegal", "r_min", "r_max"))
-    if reward is None:
+def _reward(r: _Reader, value: Any) -> RewardConfig:
+    if value is None:
         return RewardConfig()
-    if "config" in reward.document:
-        if len(reward.document) > 1:
+    reward = r.mapping(value, "reward", ("config", "c_illegal", "r_min", "r_max"))
+    if "config" in reward:
+        if len(reward) > 1:
             problem = "give either 'config' or 'c_illegal'/'r_min'/'r_max', not both"
-            raise InputError(fields.source, problem, "reward")
-        number = reward.integer("config", None, low=min(PAPER_TABLE5), high=max(PAPER_TABLE5))
+            raise r.fail("reward", problem)
+        number = r.integer(
+            reward["config"], "reward.config", low=min(PAPER_TABLE5), high=max(PAPER_TABLE5)
+        )
         return RewardConfig.paper_table5(number)
     default = RewardConfig()
+
+    def read(key: str, fallback: float) -> float:
+        return r.number(r.optional(reward, key, fallback), f"reward.{key}", finite=True)
+
     config = RewardConfig(
-        c_illegal=reward.number("c_illegal", default.c_illegal),
-        r_min=reward.number("r_min", default.r_min),
-        r_max=reward.number("r_max", default.r_max),
+        c_illegal=read("c_illegal", default.c_illegal),
+        r_min=read("r_min", default.r_min),
+        r_max=read("r_max", default.r_max),
     )
     if not config.r_max > config.r_min:
-        raise InputError(fields.source, "r_max must be greater than r_min", "reward.r_max")
+        raise r.fail("reward.r_max", "r_max must be greater than r_min")
     return config
 
 
-class _Fields:
-    """Typed access to a YAML mapping; every error names the source and the dotted field."""
+class _Reader(FieldReader):
+    """The shared field readers, worded as scenario files have always worded their errors."""
 
-    def __init__(self, document: dict[Any, Any], source: str, prefix: str = "") -> None:
-        self.document = document
-        self.source = source
-        self.prefix = prefix
+    def unknown(self, field_name: str, allowed: tuple[str, ...]) -> InputError:
+        return self.fail(field_name, f"unknown key; known keys are {', '.join(allowed)}")
 
-    def _fail(self, key: str, problem: str) -> InputError:
-        return InputError(self.source, problem, self.prefix + key)
-
-    def text(self, key: str) -> str | None:
-        value = self.document.get(key)
-        if value is not None and (not isinstance(value, str) or not value.strip()):
-            raise self._fail(key, f"must be a non-empty string, not {value!r}")
-        return value
-
-    def path(self, key: str, base_dir: Path) -> Path | None:
-        value = self.text(key)
-        return None if value is None else (base_dir / value).resolve()
-
-    def number(
-        self,
-        key: str,
-        default: float | None,
-        *,
-        low: float | None = None,
-        high: float | None = None,
-        positive: bool = False,
-    ) -> float:
-        value = self.document.get(key)
-        if value is None:
-            if default is None:
-                raise self._fail(key, "missing")
-            return default
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self._fail(key, f"must be a number, not {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self._fail(key, f"must be a finite number, not {value}")
-        if positive and value <= 0:
-            raise self._fail(key, f"must be > 0, not {value:g}")
+    def out_of_range(
+        self, field_name: str, value: float, low: float | None, high: float | None
+    ) -> InputError:
         if low is not None and value < low:
-            raise self._fail(key, f"must be ≥ {low:g}, not {value:g}")
-        if high is not None and value > high:
-            raise self._fail(key, f"must be ≤ {high:g}, not {value:g}")
-        return value
-
-    def integer(
-        self, key: str, default: int | None, *, low: int | None = None, high: int | None = None
-    ) -> int:
-        value = self.document.get(key)
-        if value is None:
-            if default is None:
-                raise self._fail(key, "missing")
-            return default
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self._fail(key, f"must be an integer, not {value!r}")
-        if low is not None and value < low:
-            raise self._fail(key, f"must be ≥ {low}, not {value}")
-        if high is not None and value > high:
-            raise self._fail(key, f"must be ≤ {high}, not {value}")
-        return value
-
-    def mapping(self, key: str, keys: tuple[str, ...]) -> _Fields | None:
-        value = self.document.get(key)
-        if value is None:
-            return None
-        if not isinstance(value, dict):
-            raise self._fail(key, f"must be a mapping with keys {', '.join(keys)}")
-        for inner in value:
-            if inner not in keys:
-                problem = f"unknown key; known keys are {', '.join(keys)}"
-                raise InputError(self.source, problem, f"{self.prefix}{key}.{inner}")
-        return _Fields(value, self.source, f"{self.prefix}{key}.")
-
-    def only_with(self, key: str, needed: str, needed_value: object) -> None:
-        if key in self.document and needed_value is None:
-            raise self._fail(key, f"only applies together with '{needed}'")
+            return self.fail(field_name, f"must be ≥ {low:g}, not {value:g}")
+        return self.fail(field_name, f"must be ≤ {high:g}, not {value:g}")
