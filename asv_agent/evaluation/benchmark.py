@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 
 from asv_agent.evaluation.formats import JSON_SCHEMA_VERSION, result_record
@@ -27,13 +28,21 @@ def run_benchmark(
     seed: int = 0,
     progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
 ) -> list[EvaluationResult]:
-    """Every policy on the same paired seeds."""
-    return [
-        evaluate_policy(
+    """Every policy on the same paired seeds; a repeated name gets ` #2`, ` #3`… in order.
+
+    The table's columns and the relative figures are keyed by name, so two models with the
+    same name (two `ddqn` files, say) must not share one.
+    """
+    results, seen = [], {}
+    for policy in policies:
+        seen[policy.name] = seen.get(policy.name, 0) + 1
+        result = evaluate_policy(
             scenario, policy, n_episodes, seed, progress(policy.name) if progress else None
         )
-        for policy in policies
-    ]
+        if seen[policy.name] > 1:
+            result = dataclasses.replace(result, policy_name=f"{policy.name} #{seen[policy.name]}")
+        results.append(result)
+    return results
 
 
 def relative_to_baseline(results: Sequence[EvaluationResult], metric: str) -> dict[str, float]:

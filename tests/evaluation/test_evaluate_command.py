@@ -80,3 +80,19 @@ def test_benchmark_writes_tables_relative_to_lawnmower_and_heat_maps(tmp_path, c
     assert "| metric | lawnmower | greedy |" in table
     for kind in ("visits", "final-r"):
         assert (tmp_path / f"ypacarai-homogeneous-{kind}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_two_models_with_one_name_get_their_own_columns_and_figures(tmp_path):
+    from asv_agent.evaluation.benchmark import comparison_record, run_benchmark
+    from asv_agent.policy.factory import make_policy
+
+    scenario = load_scenario("ypacarai-homogeneous")
+    greedy, same_name = make_policy("greedy"), make_policy("random")
+    same_name.name = "greedy"  # as two model files of one algorithm would be
+    results = run_benchmark(scenario, [make_policy("lawnmower"), greedy, same_name], 2, 0)
+    assert [r.policy_name for r in results] == ["lawnmower", "greedy", "greedy #2"]
+    relative = comparison_record(results)["t_eff_vs_baseline_pct"]
+    base, first, second = (r.metrics.t_eff.mean() for r in results)
+    assert relative["greedy"] == pytest.approx(100 * (first - base) / base)
+    assert relative["greedy #2"] == pytest.approx(100 * (second - base) / base)
+    assert relative["greedy"] != relative["greedy #2"]
