@@ -24,7 +24,7 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--preset",
         default="fast-cpu",
-        help="paper-table6, paper-table8, fast-cpu (default) or tiny",
+        help="paper-table6, paper-table8, fast-cpu (default), fast-cpu-demo or tiny",
     )
     parser.add_argument("--network", help="override the preset's network")
     parser.add_argument(

@@ -9,6 +9,8 @@ the model card carries it too. Presets:
   ε-decay 2e-3, 300 steps, 1500 epochs.
 - `fast-cpu`: what the shipped models are trained with. It fits 30 minutes of a 2-core CPU
   (measured in benchmarks/bench_training.py, argued in docs/training.md).
+- `fast-cpu-demo`: `fast-cpu` that also learns from the lookahead planner's demonstrations
+  (DQfD); docs/training.md says what it buys.
 - `tiny`: seconds-long runs for the tests.
 
 An *epoch* is one 300-step round of all `n_envs` episodes, which run in lockstep. With one
@@ -28,6 +30,7 @@ from typing import Any
 
 from asv_agent.errors import InputError
 from asv_agent.patrol.render import STATE_FORMATS
+from asv_agent.policy.factory import BUILTIN_POLICY_NAMES
 from asv_agent.training.networks import NETWORK_NAMES, POSITIONAL_NETWORKS
 
 ALGORITHMS = ("ddqn", "dqn", "pg")
@@ -67,6 +70,17 @@ class TrainConfig:
     # Use the legal-move mask for exploration, the greedy choice and the target's max. The
     # paper's agent does not: it learns to avoid illegal moves from C_illegal.
     action_mask: bool = False
+    # Demonstrations (DQfD, Hester et al. 2018), DQL/DDQL only: `demo_episodes` episodes of the
+    # planner `demo_policy` ("" for none) are kept in their own memory for the whole run. Every
+    # batch draws `demo_batch_fraction` of its transitions from it, and those also pay the
+    # large-margin loss max_a[Q(s,a) + margin·(a ≠ a_E)] − Q(s,a_E) with weight
+    # `demo_loss_weight`. `pretrain_updates` such updates run on demonstrations alone first.
+    demo_policy: str = ""
+    demo_episodes: int = 0
+    demo_batch_fraction: float = 0.25
+    demo_margin: float = 0.8
+    demo_loss_weight: float = 1.0
+    pretrain_updates: int = 0
     # REINFORCE only: entropy bonus and how many episodes' steps go through the net at once.
     entropy_coef: float = 0.0
     pg_chunk_steps: int = 50
@@ -119,6 +133,21 @@ class TrainConfig:
             out.append("learning_rate and huber_delta must be positive")
         if self.memory_size < self.batch_size:
             out.append("memory_size must hold at least one batch")
+        if self.demo_policy:
+            if self.demo_policy not in BUILTIN_POLICY_NAMES:
+                out.append(f"demo_policy must be a planner ({', '.join(BUILTIN_POLICY_NAMES)})")
+            if self.algo == "pg":
+                out.append("demonstrations are for dqn and ddqn, not pg")
+            if self.demo_episodes < self.n_envs or self.demo_episodes % self.n_envs:
+                out.append("demo_episodes must be a positive multiple of n_envs")
+            if not 0.0 < self.demo_batch_fraction <= 1.0:
+                out.append("demo_batch_fraction must be in (0, 1]")
+            if self.demo_margin < 0 or self.demo_loss_weight < 0:
+                out.append("demo_margin and demo_loss_weight must be ≥ 0")
+        elif self.pretrain_updates:
+            out.append("pretrain_updates needs a demo_policy")
+        if self.pretrain_updates < 0:
+            out.append("pretrain_updates must be ≥ 0")
         return out
 
     def epsilon(self, epoch: int) -> float:
@@ -225,6 +254,17 @@ PRESETS: dict[str, TrainConfig] = {
         checkpoint_every_s=0.0,
     ),
 }
+
+
+# `fast-cpu` plus 160 episodes of lookahead demonstrations (DQfD) and 2000 updates on them
+# first; exploration starts at ε 0.5, since the pretrained network already patrols.
+PRESETS["fast-cpu-demo"] = dataclasses.replace(
+    PRESETS["fast-cpu"],
+    demo_policy="lookahead",
+    demo_episodes=160,
+    pretrain_updates=2000,
+    eps_start=0.5,
+)
 
 
 def preset(name: str) -> TrainConfig:

@@ -9,6 +9,12 @@ is taken on a sampled batch:
 - DDQL (`algo="ddqn"`): a target network θ⁻, copied from θ every `target_copy_epochs` epochs,
   with the double-Q target q* = r + γ Q(s', argmax_a' Q(s', a'; θ); θ⁻) of van Hasselt et al.
 
+With a `demo_policy` the run learns from demonstrations as in DQfD (Hester et al., AAAI 2018):
+episodes of a planner fill a second memory that is never overwritten, every batch mixes them
+in, and on them a large-margin loss pulls the planner's action above the others. The
+demonstrations come from the same simulator and reward; the network still sees RGB-2 only, so
+the policy it exports is a plain Q-network.
+
 Both use the Huber loss and Adam. With n-step returns (`n_step` > 1) r is the discounted sum of
 n rewards and γ becomes γ^n. Episodes are truncated, never terminated, so every target
 bootstraps, the last ones from the state before the reset.
@@ -27,6 +33,7 @@ import torch.nn.functional as F
 from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.actions import N_ACTIONS
 from asv_agent.patrol.batch import BatchedPatrol
+from asv_agent.policy.factory import make_policy
 from asv_agent.training.config import TrainConfig
 from asv_agent.training.networks import build_network
 from asv_agent.training.replay import ReplayMemory
@@ -98,6 +105,19 @@ class DqnLearner:
             config.gamma,
             config.n_step,
         )
+        self.demos = (
+            ReplayMemory(
+                config.demo_episodes * scenario.episode_steps,
+                shape,
+                config.n_envs,
+                scenario.episode_steps,
+                config.gamma,
+                config.n_step,
+            )
+            if config.demo_policy
+            else None
+        )
+        self.demos_ready = False
         self.rng = np.random.default_rng([config.seed, 0])
         self.policy = EpsilonGreedy(config.action_mask)
         self.visitable_cells = np.flatnonzero(scenario.grid.visitable.ravel())
@@ -120,6 +140,13 @@ class DqnLearner:
 
     def run_epoch(self, epoch: int) -> EpochStats:
         config, sim = self.config, self.sim
+        if self.demos is not None and not self.demos_ready:
+            self._record_demonstrations()
+            for _ in range(config.pretrain_updates):
+                self.update(demo_only=True)
+            if self.target is not None:
+                self.target.load_state_dict(self.online.state_dict())
+            self.demos_ready = True
         for group in self.optimizer.param_groups:
             group["lr"] = config.learning_rate_at(epoch)
         epsilon = config.epsilon(epoch)
@@ -152,16 +179,44 @@ class DqnLearner:
             env_steps=self.env_steps,
         )
 
-    def update(self) -> tuple[float, float]:
+    def _record_demonstrations(self) -> None:
+        """Run the planner for `demo_episodes` episodes, `n_envs` at a time, into `demos`."""
+        config, sim = self.config, self.sim
+        planner = make_policy(config.demo_policy, self.scenario)
+        for round_index in range(config.demo_episodes // config.n_envs):
+            starts = self.rng.choice(self.visitable_cells, size=config.n_envs)
+            states = sim.reset(starts, out=self._states)
+            planner.reset(self.scenario, starts, config.seed * 1000 + round_index)
+            self.demos.start_episodes(states)
+            for _ in range(sim.episode_steps):
+                actions = planner.rank(sim.history, sim.legal_actions()).ranking[:, 0]
+                states, rewards, _ = sim.step(actions, out=self._states)
+                self.demos.add(actions, rewards, states, sim.legal_actions())
+            self.demos.end_episodes()
+
+    def _sample(self, demo_only: bool):
+        """A batch and how many of its first transitions are demonstrations."""
+        size = self.config.batch_size
+        if self.demos is None:
+            return self.replay.sample(self.rng, size), 0
+        n_demo = size if demo_only else max(1, round(size * self.config.demo_batch_fraction))
+        demo = self.demos.sample(self.rng, n_demo)
+        if n_demo == size:
+            return demo, n_demo
+        own = self.replay.sample(self.rng, size - n_demo)
+        return type(demo)(*(np.concatenate(pair) for pair in zip(demo, own, strict=True))), n_demo
+
+    def update(self, demo_only: bool = False) -> tuple[float, float]:
         """One gradient step on a sampled batch: (loss, mean Q of the taken actions)."""
         config, device = self.config, self.device
-        batch = self.replay.sample(self.rng, config.batch_size)
+        batch, n_demo = self._sample(demo_only)
         states = torch.from_numpy(batch.states).to(device)
         next_states = torch.from_numpy(batch.next_states).to(device)
         actions = torch.from_numpy(batch.actions).to(device)
         returns = torch.from_numpy(batch.returns).to(device)
         discounts = torch.from_numpy(batch.discounts).to(device)
-        q = self.online(states).gather(1, actions[:, None]).squeeze(1)
+        q_all = self.online(states)
+        q = q_all.gather(1, actions[:, None]).squeeze(1)
         with torch.no_grad():
             next_online = self.online(next_states)
             if config.action_mask:
@@ -174,6 +229,13 @@ class DqnLearner:
                 next_value = self.target(next_states).gather(1, best).squeeze(1)
             target = returns + discounts * next_value
         loss = F.huber_loss(q, target, delta=config.huber_delta)
+        if n_demo:
+            # Large margin: the demonstrated action must beat every other by `demo_margin`.
+            q_demo, expert = q_all[:n_demo], actions[:n_demo]
+            margins = torch.full_like(q_demo, config.demo_margin)
+            margins.scatter_(1, expert[:, None], 0.0)
+            margin_loss = ((q_demo + margins).max(dim=1).values - q[:n_demo]).mean()
+            loss = loss + config.demo_loss_weight * margin_loss
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.grad_clip_norm > 0:
@@ -188,6 +250,7 @@ class DqnLearner:
             "target": None if self.target is None else self.target.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "replay": self.replay.state_dict(),
+            "demos": None if not self.demos_ready else self.demos.state_dict(),
             "rng": self.rng.bit_generator.state,
             "batched_steps": self.batched_steps,
             "updates": self.updates,
@@ -199,6 +262,9 @@ class DqnLearner:
             self.target.load_state_dict(state["target"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.replay.load_state_dict(state["replay"])
+        if self.demos is not None and state.get("demos") is not None:
+            self.demos.load_state_dict(state["demos"])
+            self.demos_ready = True
         self.rng.bit_generator.state = state["rng"]
         self.batched_steps = int(state["batched_steps"])
         self.updates = int(state["updates"])

@@ -124,7 +124,8 @@ def export_run(
     run_info = json.loads((run_dir / RUN_FILE).read_text())
     card: dict[str, Any] = {
         "schema_version": CARD_SCHEMA_VERSION,
-        "policy_name": config.algo,
+        # A run that learned from demonstrations is told apart in tables: `ddqn-demo`.
+        "policy_name": f"{config.algo}-demo" if config.demo_policy else config.algo,
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "asv_agent_version": __version__,
         "scenario": scenario_card(scenario),
