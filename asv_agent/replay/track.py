@@ -93,7 +93,10 @@ def from_recorded(recorded: RecordedMission, scenario: Scenario) -> FlownTrack:
             "rejections": recorded.rejections,
             "fallbacks": recorded.fallbacks,
             "alerts": len(recorded.alerts),
-            "samples": len(recorded.samples),
+            # One reading per sensor, as the sample store and the daemon's summary count them.
+            "samples": sum(
+                v is not None for sample in recorded.samples for v in sample.values.values()
+            ),
         },
         alerts=tuple((a.step, a.kind, a.message) for a in recorded.alerts),
         notes=tuple(recorded.problems),

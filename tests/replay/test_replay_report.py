@@ -3,12 +3,14 @@
 import itertools
 import json
 import re
+import sqlite3
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
 from asv_agent.cli.main import main
+from asv_agent.mission.service import SAMPLES_DB
 from asv_agent.patrol.metrics import episode_metrics
 from asv_agent.replay.recorded import load_recorded_mission
 from asv_agent.replay.resolve import recorded_scenario
@@ -60,6 +62,15 @@ def test_the_metrics_table_holds_the_specs_metrics_of_the_visited_cells(report):
         assert np.isclose(metrics[name], getattr(expected, name)[0]), name
     markdown = (folder / "metrics.md").read_text()
     assert f"| coverage κ | {expected.coverage[0]:.3f} |" in markdown
+
+
+def test_the_sample_count_is_the_sample_stores_row_count(report, greedy_flight):
+    folder, _, _ = report
+    store = greedy_flight.log.parent.parent / SAMPLES_DB
+    with sqlite3.connect(store) as db:
+        (rows,) = db.execute("SELECT COUNT(*) FROM samples").fetchone()
+    assert rows > greedy_flight.steps  # several sensors per step
+    assert json.loads((folder / "metrics.json").read_text())["samples"] == rows
 
 
 def test_the_geojson_holds_the_track_the_cells_and_the_samples(report):
