@@ -12,8 +12,8 @@
 scenario: ypacarai-nonhomogeneous
 
 # Who decides the next cell: a built-in planner (lawnmower, random, greedy, lookahead, tour),
-# or a trained model, a TorchScript file with its model card beside it, e.g.
-#   policy: /opt/asv-agent/models/ddqn-ypacarai-nonhomogeneous.pt
+# or a trained model, a TorchScript file with its model card inside, e.g.
+#   policy: /opt/asv-agent/models/ddqn-demo-ypacarai-nonhomogeneous.pt
 # A model made for another scenario is refused at start.
 policy: lookahead
 

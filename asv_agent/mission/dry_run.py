@@ -18,7 +18,9 @@ from asv_agent.mission.daemon import MissionSummary
 from asv_agent.mission.service import SAMPLES_DB, prepare, run_mission
 
 DEFAULT_SPEEDUP = 4000.0
-BUNDLED_MODEL = Path(__file__).resolve().parents[2] / "models" / "ddqn-ypacarai-nonhomogeneous.pt"
+BUNDLED_MODEL = (
+    Path(__file__).resolve().parents[2] / "models" / "ddqn-demo-ypacarai-nonhomogeneous.pt"
+)
 FALLBACK_PLANNER = "lookahead"
 
 
