@@ -97,27 +97,17 @@ class DqnLearner:
         if self.target is not None:
             self.target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate)
-        self.replay = ReplayMemory(
-            config.memory_size,
-            shape,
-            config.n_envs,
-            scenario.episode_steps,
-            config.gamma,
-            config.n_step,
-        )
-        self.demos = (
-            ReplayMemory(
-                config.demo_episodes * scenario.episode_steps,
-                shape,
-                config.n_envs,
-                scenario.episode_steps,
-                config.gamma,
-                config.n_step,
+
+        def memory(capacity: int) -> ReplayMemory:
+            return ReplayMemory(
+                capacity, shape, config.n_envs, scenario.episode_steps, config.gamma, config.n_step
             )
-            if config.demo_policy
-            else None
+
+        self.replay = memory(config.memory_size)
+        # The demonstrations: recorded before the first epoch, kept for the whole run.
+        self.demos = (
+            memory(config.demo_episodes * scenario.episode_steps) if config.demo_policy else None
         )
-        self.demos_ready = False
         self.rng = np.random.default_rng([config.seed, 0])
         self.policy = EpsilonGreedy(config.action_mask)
         self.visitable_cells = np.flatnonzero(scenario.grid.visitable.ravel())
@@ -129,6 +119,11 @@ class DqnLearner:
     @property
     def env_steps(self) -> int:
         return self.batched_steps * self.config.n_envs
+
+    @property
+    def demos_ready(self) -> bool:
+        """Whether the demonstrations are recorded (or restored from a checkpoint)."""
+        return self.demos is not None and len(self.demos) > 0
 
     def network(self) -> torch.nn.Module:
         """The network that the greedy policy uses."""
@@ -146,20 +141,12 @@ class DqnLearner:
                 self.update(demo_only=True)
             if self.target is not None:
                 self.target.load_state_dict(self.online.state_dict())
-            self.demos_ready = True
         for group in self.optimizer.param_groups:
             group["lr"] = config.learning_rate_at(epoch)
         epsilon = config.epsilon(epoch)
-        starts = self.rng.choice(self.visitable_cells, size=config.n_envs)
-        states = sim.reset(starts, out=self._states)
-        self.replay.start_episodes(states)
-        legal = sim.legal_actions()
         losses, q_means = [], []
-        for _ in range(sim.episode_steps):
-            actions = self.policy(self.rng, self._q, states, legal, epsilon)
-            states, rewards, _ = sim.step(actions, out=self._states)
-            legal = sim.legal_actions()
-            self.replay.add(actions, rewards, states, legal)
+
+        def learn() -> None:
             self.batched_steps += 1
             if self.batched_steps % config.update_every == 0 and len(self.replay) >= (
                 self.learning_starts
@@ -167,7 +154,13 @@ class DqnLearner:
                 loss, q_mean = self.update()
                 losses.append(loss)
                 q_means.append(q_mean)
-        self.replay.end_episodes()
+
+        self._play_round(
+            self.rng.choice(self.visitable_cells, size=config.n_envs),
+            self.replay,
+            lambda states, legal: self.policy(self.rng, self._q, states, legal, epsilon),
+            after_step=learn,
+        )
         if self.target is not None and (epoch + 1) % config.target_copy_epochs == 0:
             self.target.load_state_dict(self.online.state_dict())
         return EpochStats(
@@ -179,20 +172,42 @@ class DqnLearner:
             env_steps=self.env_steps,
         )
 
+    def _play_round(
+        self,
+        starts: np.ndarray,
+        memory: ReplayMemory,
+        choose: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        after_step: Callable[[], None] | None = None,
+    ) -> None:
+        """One round of `n_envs` lockstep episodes from `starts` into `memory`.
+
+        `choose(states, legal)` gives the actions; `after_step` runs after each batched step.
+        """
+        sim = self.sim
+        states = sim.reset(starts, out=self._states)
+        memory.start_episodes(states)
+        legal = sim.legal_actions()
+        for _ in range(sim.episode_steps):
+            actions = choose(states, legal)
+            states, rewards, _ = sim.step(actions, out=self._states)
+            legal = sim.legal_actions()
+            memory.add(actions, rewards, states, legal)
+            if after_step is not None:
+                after_step()
+        memory.end_episodes()
+
     def _record_demonstrations(self) -> None:
         """Run the planner for `demo_episodes` episodes, `n_envs` at a time, into `demos`."""
-        config, sim = self.config, self.sim
+        config = self.config
         planner = make_policy(config.demo_policy, self.scenario)
         for round_index in range(config.demo_episodes // config.n_envs):
             starts = self.rng.choice(self.visitable_cells, size=config.n_envs)
-            states = sim.reset(starts, out=self._states)
             planner.reset(self.scenario, starts, config.seed * 1000 + round_index)
-            self.demos.start_episodes(states)
-            for _ in range(sim.episode_steps):
-                actions = planner.rank(sim.history, sim.legal_actions()).ranking[:, 0]
-                states, rewards, _ = sim.step(actions, out=self._states)
-                self.demos.add(actions, rewards, states, sim.legal_actions())
-            self.demos.end_episodes()
+            self._play_round(
+                starts,
+                self.demos,
+                lambda _states, legal: planner.rank(self.sim.history, legal).ranking[:, 0],
+            )
 
     def _sample(self, demo_only: bool):
         """A batch and how many of its first transitions are demonstrations."""
@@ -264,7 +279,6 @@ class DqnLearner:
         self.replay.load_state_dict(state["replay"])
         if self.demos is not None and state.get("demos") is not None:
             self.demos.load_state_dict(state["demos"])
-            self.demos_ready = True
         self.rng.bit_generator.state = state["rng"]
         self.batched_steps = int(state["batched_steps"])
         self.updates = int(state["updates"])
