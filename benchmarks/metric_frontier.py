@@ -18,7 +18,6 @@ are from what the paper's reward pays for.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import time
 from pathlib import Path
@@ -28,25 +27,14 @@ import numpy as np
 from asv_agent.evaluation.frontier import anneal
 from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.lake.catalog import load_scenario
-from asv_agent.patrol.actions import transition_tables
-from asv_agent.patrol.batch import BatchedPatrol
 from asv_agent.policy.factory import make_policy
+from asv_agent.replay.track import trajectory_reward
 
 SCENARIOS = ("ypacarai-homogeneous", "ypacarai-nonhomogeneous")
 BAR_POLICIES = ("lawnmower", "random", "greedy")
 SEED_POLICIES = ("tour", "lawnmower", "greedy", "lookahead")  # where the chains start
 REFERENCE_POLICIES = ("tour", "lookahead")
 RESULTS = Path(__file__).parent / "results"
-
-
-def trajectory_reward(scenario, trajectory: np.ndarray) -> float:
-    """The SPEC reward of a cell sequence, replayed through the simulator."""
-    next_cell, _ = transition_tables(scenario.grid.visitable)
-    batch = BatchedPatrol(scenario, 1, state_format="position")
-    batch.reset(np.array([trajectory[0]]))
-    for here, there in itertools.pairwise(trajectory):
-        batch.step(np.array([int(np.flatnonzero(next_cell[here] == there)[0])]))
-    return float(batch.episode_reward[0])
 
 
 def study(scenario_name: str, episodes: int, iterations: int, chains: int, seed: int) -> dict:
