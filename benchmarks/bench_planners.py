@@ -21,6 +21,7 @@ import importlib
 import json
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from functools import partial
@@ -28,10 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.lake.scenario import Scenario, load_scenario
 from asv_agent.patrol.batch import BatchedPatrol, start_cells
 from asv_agent.policy.base import Policy
+from benchmarks.machine import cpu_model
 
 SCENARIOS = ("ypacarai-homogeneous", "ypacarai-nonhomogeneous")
 PLANNERS = (  # (module, class) in asv_agent.policy
@@ -44,16 +48,6 @@ PLANNERS = (  # (module, class) in asv_agent.policy
 IDLENESS_WEIGHTS = (0.0, 1e-3, 1e-2)
 DISCOUNTS_AND_LEAF_WEIGHTS = ((0.9, 1.0), (0.99, 1.0), (0.95, 0.0), (0.95, 0.5), (0.95, 1.5))
 METRICS = ("coverage", "t_eff", "avg_idleness", "worst_idleness", "reward")
-
-
-def cpu_model() -> str:
-    """The processor's name, for the record of where the times were taken."""
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
 
 
 def planner_factories() -> dict[str, Callable[[], Policy]]:

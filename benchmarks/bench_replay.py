@@ -32,6 +32,8 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.mission.dry_run import DEFAULT_SPEEDUP, dry_run_config, free_udp_port
 from asv_agent.mission.service import prepare, run_mission
@@ -40,20 +42,12 @@ from asv_agent.replay.resolve import recorded_policy, recorded_scenario
 from asv_agent.replay.verify import verify
 from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
 from asv_agent.sim.config import SimConfig, default_home_deg
+from benchmarks.machine import cpu_model
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = "ypacarai-nonhomogeneous"
 UNTRAINED_NETWORKS = ("paper-cnn", "ego-cnn")
 FLIGHT_TIMEOUT_S = 600.0
-
-
-def cpu_model() -> str:
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
 
 
 def untrained_model(network_name: str, folder: Path) -> Path:
