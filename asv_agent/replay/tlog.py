@@ -21,7 +21,7 @@ import numpy as np
 from asv_agent.errors import InputError
 from asv_agent.lake.scenario import Scenario
 from asv_agent.replay.cells import EnteredCells, entered_cells
-from asv_agent.replay.track import FlownTrack, TrackPoint, TrackSample
+from asv_agent.replay.track import FlownTrack, TrackPoint, TrackSample, sensor_readings
 
 MIN_FIX_TYPE = 2  # GPS_FIX_TYPE_2D_FIX
 POSITION_TYPES = ("GLOBAL_POSITION_INT", "GPS_RAW_INT")
@@ -133,7 +133,7 @@ def track_from_tlog(
             "fixes": int(telemetry.time_s.size),
             "filled_cells": entered.filled,
             "jumps": entered.jumps,
-            "samples": len(samples),
+            "samples": sensor_readings(samples),
         },
         notes=tuple(notes),
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,6 +71,11 @@ class FlownTrack:
         return min(times) if times else None
 
 
+def sensor_readings(samples: Sequence[TrackSample]) -> int:
+    """The readings among `samples`, one per sensor and step, as the sample store counts them."""
+    return sum(value is not None for sample in samples for value in sample.values.values())
+
+
 def from_recorded(recorded: RecordedMission, scenario: Scenario) -> FlownTrack:
     n_cols = scenario.grid.shape[1]
     start = recorded.start
@@ -93,10 +99,7 @@ def from_recorded(recorded: RecordedMission, scenario: Scenario) -> FlownTrack:
             "rejections": recorded.rejections,
             "fallbacks": recorded.fallbacks,
             "alerts": len(recorded.alerts),
-            # One reading per sensor, as the sample store and the daemon's summary count them.
-            "samples": sum(
-                v is not None for sample in recorded.samples for v in sample.values.values()
-            ),
+            "samples": sensor_readings(samples),
         },
         alerts=tuple((a.step, a.kind, a.message) for a in recorded.alerts),
         notes=tuple(recorded.problems),

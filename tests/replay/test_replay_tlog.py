@@ -107,6 +107,9 @@ def test_the_cells_entered_are_the_waypoints_cells_and_those_crossed_between(tlo
     assert [divmod(int(c), n_cols) for c in track.cells] == CELLS
     assert entered.jumps == 0
     assert track.samples and {"PH", "TEMP"} <= set(track.samples[0].values)
+    # Counted as the sample store and a mission log's report count: one per sensor and step.
+    readings = sum(len(sample.values) for sample in track.samples)
+    assert track.counters["samples"] == readings > len(track.samples)
 
 
 def test_the_command_prints_the_metrics_and_writes_the_report(tlog, tmp_path, capsys):
