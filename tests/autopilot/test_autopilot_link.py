@@ -28,6 +28,9 @@ from asv_agent.sim.water_field import SENSOR_NAMES
 
 # Generous bounds that only stop a broken test from hanging; nothing is timed against them.
 HANG_GUARD_S = 30.0
+# MISSION_ITEM_REACHED and the mission progress reach MAVSDK through different plugins, so
+# either may arrive first; both are the vehicle's word, unlike our GPS-distance fallback.
+VEHICLE_REPORTED = {ReachSource.MISSION_ITEM_REACHED, ReachSource.MISSION_PROGRESS}
 
 
 def offset_deg(origin: tuple[float, float], east_m: float, north_m: float) -> tuple[float, float]:
@@ -85,7 +88,7 @@ async def test_an_accepted_upload_is_set_current_and_reached_where_it_was_sent(
     reached = await link.wait_reached(result.final_seq, timeout_s=HANG_GUARD_S)
 
     assert reached is not None and reached.seq == result.final_seq
-    assert reached.source is ReachSource.MISSION_ITEM_REACHED
+    assert reached.source in VEHICLE_REPORTED
     assert result.final_seq in sim.reached_seqs
     assert distance_m(*sim.position_deg, *target) < 10.0
 
@@ -104,7 +107,7 @@ async def test_reaching_item_1_of_the_last_mission_does_not_count_for_the_next_u
     assert second.accepted and second.final_seq == first.final_seq  # both are item 1
     assert await link.wait_reached(second.final_seq, timeout_s=0) is None
     reached = await link.wait_reached(second.final_seq, HANG_GUARD_S)
-    assert reached is not None and reached.source is ReachSource.MISSION_ITEM_REACHED
+    assert reached is not None and reached.source in VEHICLE_REPORTED
     assert distance_m(*sim.position_deg, *second_target) < 10.0
 
 
