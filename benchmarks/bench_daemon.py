@@ -33,6 +33,7 @@ from asv_agent.mission.log import read_mission_log
 from asv_agent.patrol.actions import transition_tables
 from asv_agent.patrol.history import VisitHistory
 from asv_agent.policy.factory import make_policy
+from benchmarks.machine import write_record
 
 
 def percentiles_ms(values_s: list[float]) -> dict[str, float]:
@@ -137,9 +138,7 @@ def main() -> None:
         "daemon_peak_rss_mib": rss_kib / 1024,
     }
     print(json.dumps(result, indent=2))
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    write_record(args.out, result)
 
 
 if __name__ == "__main__":

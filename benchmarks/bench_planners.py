@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import platform
 import sys
@@ -35,7 +34,7 @@ from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.lake.scenario import Scenario, load_scenario
 from asv_agent.patrol.batch import BatchedPatrol, start_cells
 from asv_agent.policy.base import Policy
-from benchmarks.machine import cpu_model
+from benchmarks.machine import cpu_model, write_record
 
 SCENARIOS = ("ypacarai-homogeneous", "ypacarai-nonhomogeneous")
 PLANNERS = (  # (module, class) in asv_agent.policy
@@ -181,8 +180,6 @@ def main() -> None:
         print_table(title, rows)
     print("\nreward bound: " + ", ".join(f"{n} {b:.1f}" for n, b in bounds.items()))
 
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     record = {
         "episodes": args.episodes,
         "seed": 0,
@@ -200,8 +197,8 @@ def main() -> None:
         "reward_bound": bounds,
         "results": results,
     }
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print(f"\nwrote {out}")
+    print()
+    write_record(args.out, record)
 
 
 if __name__ == "__main__":

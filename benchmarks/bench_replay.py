@@ -42,7 +42,7 @@ from asv_agent.replay.resolve import recorded_policy, recorded_scenario
 from asv_agent.replay.verify import verify
 from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
 from asv_agent.sim.config import SimConfig, default_home_deg
-from benchmarks.machine import cpu_model
+from benchmarks.machine import cpu_model, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = "ypacarai-nonhomogeneous"
@@ -188,10 +188,7 @@ def main() -> None:
         },
         "runs": runs,
     }
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print(f"written {out}")
+    write_record(args.out, record)
 
 
 if __name__ == "__main__":

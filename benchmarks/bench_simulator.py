@@ -10,7 +10,6 @@ writes the figures as JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -24,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.patrol.batch import BatchedPatrol, start_cells
 from asv_agent.patrol.env import ASVPatrolEnv
+from benchmarks.machine import cpu_model, write_record
 from benchmarks.naive_model import NaivePatrol
 
 
@@ -106,17 +106,15 @@ def main() -> None:
     print("| simulator | steps/s | × naive |\n|---|---:|---:|")
     for name, rate in results.items():
         print(f"| {name} | {rate:,.0f} | {rate / baseline:,.1f} |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     record = {
         "scenario": scenario.name,
-        "machine": platform.processor() or platform.machine(),
+        "machine": cpu_model(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "steps_per_s": results,
     }
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print(f"\nwrote {out}")
+    print()
+    write_record(args.out, record)
 
 
 if __name__ == "__main__":

@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -32,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.training.config import PRESETS
 from asv_agent.training.dqn import DqnLearner
+from benchmarks.machine import cpu_model, write_record
 
 
 def best_of(function, repeats: int, calls: int) -> float:
@@ -161,7 +160,7 @@ def main() -> None:
         "scenario": scenario.name,
         "grid": list(scenario.grid.shape),
         "machine": {
-            "processor": platform.processor() or platform.machine(),
+            "processor": cpu_model(),
             "cpu_count": os.cpu_count(),
             "torch": torch.__version__,
             "load_average_at_start": load_before,
@@ -176,10 +175,7 @@ def main() -> None:
         "epochs": bench_epochs(scenario, repeats),
         "load_average_at_end": os.getloadavg(),
     }
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print(f"wrote {out}")
+    write_record(args.out, record)
 
 
 if __name__ == "__main__":

@@ -18,17 +18,20 @@ are from what the paper's reward pays for.
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from asv_agent.evaluation.frontier import anneal
 from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.lake.catalog import load_scenario
 from asv_agent.policy.factory import make_policy
 from asv_agent.replay.track import trajectory_reward
+from benchmarks.machine import write_record
 
 SCENARIOS = ("ypacarai-homogeneous", "ypacarai-nonhomogeneous")
 BAR_POLICIES = ("lawnmower", "random", "greedy")
@@ -109,10 +112,8 @@ def main() -> None:
         for name in args.scenario
     ]
     print_table(studies)
-    args.results.mkdir(parents=True, exist_ok=True)
     for s in studies:
-        path = args.results / f"metric_frontier-{s['scenario']}.json"
-        path.write_text(json.dumps(s, indent=2) + "\n")
+        write_record(args.results / f"metric_frontier-{s['scenario']}.json", s)
 
 
 if __name__ == "__main__":
