@@ -95,8 +95,7 @@ def _visited_cells(records: list[dict], scenario: Scenario, source: str) -> list
             not isinstance(cell, list)
             or len(cell) != 2
             or not all(isinstance(i, int) and not isinstance(i, bool) for i in cell)
-            or not (0 <= cell[0] < grid.shape[0] and 0 <= cell[1] < grid.shape[1])
-            or not grid.visitable[cell[0], cell[1]]
+            or not grid.is_visitable(cell[0], cell[1])
         ):
             raise InputError(source, f"visit to {cell!r}, not a visitable cell of the grid", where)
         cells.append(cell[0] * grid.shape[1] + cell[1])
