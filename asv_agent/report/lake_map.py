@@ -7,7 +7,7 @@ PNG, in the grid's projected metres so that cells are square and the shore falls
 
 from __future__ import annotations
 
-import os
+import io
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -20,6 +20,7 @@ from asv_agent.lake.catalog import load_scenario
 from asv_agent.lake.importance import level_counts
 from asv_agent.lake.scenario import Scenario
 from asv_agent.lake.shoreline import to_grid_crs
+from asv_agent.report.files import write_atomically
 
 _LAND_RGB = (0.80, 0.84, 0.76)  # not visitable: a pale land colour, distinct from any level
 _SHORE_COLOUR = "#08306b"
@@ -135,15 +136,11 @@ def draw_lake_map(scenario: Scenario, path: str | Path) -> Path:
     axes.set_xlim(west - size_km / 2, east + size_km / 2)
     axes.set_ylim(south - size_km / 2, north + size_km / 2)
     axes.ticklabel_format(useOffset=False, style="plain")
-    # Through a temporary file, so that a failed write leaves any earlier map whole.
-    temporary = path.with_name(f".{path.name}.tmp")
-    try:
-        figure.savefig(temporary, dpi=120, format="png")
-        os.replace(temporary, path)
-    except OSError as error:
-        temporary.unlink(missing_ok=True)
-        raise InputError(str(path), f"cannot write the map ({error.strerror or error})") from None
-    return path
+    # Drawn in memory, then written through a temporary file: a failed write leaves any earlier
+    # map whole.
+    png = io.BytesIO()
+    figure.savefig(png, dpi=120, format="png")
+    return write_atomically(path, png.getvalue(), "the map")
 
 
 def show_map(

@@ -26,7 +26,6 @@ import html
 import io
 import json
 import math
-import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ from asv_agent.replay.track import (
     trajectory_metrics,
     visit_counts,
 )
+from asv_agent.report.files import write_atomically
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -546,13 +546,4 @@ def report_html(
 
 def _write(path: Path, data: bytes) -> Path:
     """Whole files only: through a temporary file, so that a failed write leaves none half done."""
-    temporary = path.with_name(f".{path.name}.tmp")
-    try:
-        temporary.write_bytes(data)
-        os.replace(temporary, path)
-    except OSError as error:
-        temporary.unlink(missing_ok=True)
-        raise InputError(
-            str(path), f"cannot write the report ({error.strerror or error})"
-        ) from None
-    return path
+    return write_atomically(path, data, "the report")
