@@ -220,24 +220,41 @@ class QLookaheadPolicy:
         self.name = f"{base.name}+lookahead{depth}"
         self.card = base.card
         self.card_sha256 = base.card_sha256
+        self._scenario_hash: str | None = None
+        self._plans: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def reset(self, scenario: Scenario, start_cells: np.ndarray, seed: int) -> None:
         from asv_agent.patrol.actions import transition_tables
 
         self.base.reset(scenario, start_cells, seed)
         self._scenario = scenario
+        if scenario.hash == self._scenario_hash:
+            return  # the tables and the cached sequences still hold
+        self._scenario_hash = scenario.hash
         self._next_cell, self._legal = transition_tables(scenario.grid.visitable)
+        self._plans.clear()
 
     def _sequences(self, cell: int) -> tuple[np.ndarray, np.ndarray]:
-        """(first actions, cells after each move) of every legal sequence from `cell`."""
-        paths = np.array([[cell]])
-        firsts = np.array([-1])
-        for level in range(self.depth):
-            here = paths[:, -1]
-            parent, action = np.nonzero(self._legal[here])
-            paths = np.column_stack([paths[parent], self._next_cell[here[parent], action]])
-            firsts = action if level == 0 else firsts[parent]
-        return firsts, paths[:, 1:]
+        """(first actions, cells after each move) of every legal sequence from `cell`.
+
+        The sequences are `build_tree`'s without pruning (every legal sequence), cached per
+        cell; a cell with no legal move has none.
+        """
+        plan = self._plans.get(cell)
+        if plan is None:
+            from asv_agent.policy.lookahead import build_tree
+
+            if not self._legal[cell].any():
+                plan = np.empty(0, dtype=np.intp), np.empty((0, self.depth), dtype=np.intp)
+            else:
+                tree = build_tree(
+                    cell, self.depth, self._next_cell, self._legal, prune_backtracks=False
+                )
+                per_group = np.diff(np.append(tree.group_starts, tree.n_leaves))
+                firsts = np.repeat(tree.first_actions, per_group)
+                plan = firsts, tree.path_cells(np.arange(tree.n_leaves))
+            self._plans[cell] = plan
+        return plan
 
     def rank(self, history: VisitHistory, legal: np.ndarray) -> Decision:
         from asv_agent.patrol.reward import step_reward
