@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
 from asv_agent.cli.common import add_scenario_arguments, scenario_from_arguments
@@ -76,8 +75,6 @@ def build_config(args: argparse.Namespace, scenario):
 
             raise InputError("--budget-steps", f"must be at least 1, got {args.budget_steps}")
         config = config.with_budget_steps(args.budget_steps, scenario.episode_steps)
-    if config.network == "positional" and config.state_format != "position":
-        config = dataclasses.replace(config, state_format="position")
     return config
 
 
