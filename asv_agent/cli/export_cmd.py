@@ -31,25 +31,17 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
     from pathlib import Path
 
-    from asv_agent.errors import InputError
     from asv_agent.lake.catalog import load_scenario
     from asv_agent.training.export import export_run
-    from asv_agent.training.run import RUN_FILE
+    from asv_agent.training.run import read_run_info
 
     run_dir = Path(args.run)
     if args.scenario or args.grid_csv:
         scenario = scenario_from_arguments(args)
     else:
-        try:
-            name = json.loads((run_dir / RUN_FILE).read_text())["scenario"]
-        except (OSError, ValueError, KeyError):
-            raise InputError(
-                str(run_dir), f"is not a training run (no readable {RUN_FILE})"
-            ) from None
-        scenario = load_scenario(name)
+        scenario = load_scenario(read_run_info(run_dir)["scenario"])
     card = export_run(run_dir, args.out, scenario, args.weights, args.episodes, args.seed)
     metrics = card["evaluation"]["metrics"]
     summary = ", ".join(

@@ -79,18 +79,17 @@ def build_config(args: argparse.Namespace, scenario):
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
     from pathlib import Path
 
     from asv_agent.lake.catalog import load_scenario
-    from asv_agent.training.run import CURVE_FILE, RUN_FILE, read_run, train
+    from asv_agent.training.run import CURVE_FILE, read_run, read_run_info, train
 
     out = Path(args.out)
     if args.resume:
         if args.scenario or args.grid_csv:
             scenario = scenario_from_arguments(args)
         else:
-            scenario = load_scenario(json.loads((out / RUN_FILE).read_text())["scenario"])
+            scenario = load_scenario(read_run_info(out)["scenario"])
         config = read_run(out, scenario)
     else:
         scenario = scenario_from_arguments(args)

@@ -41,9 +41,9 @@ from asv_agent.training.networks import build_network, network_spec
 from asv_agent.training.run import (
     BEST_FILE,
     CHECKPOINT_FILE,
-    RUN_FILE,
     SUMMARY_FILE,
     read_run,
+    read_run_info,
 )
 
 OUTPUT_KIND = {"ddqn": "q_values", "dqn": "q_values", "pg": "logits"}
@@ -113,7 +113,8 @@ def export_run(
     from asv_agent.evaluation.runner import evaluate_policy
 
     run_dir, out = Path(run_dir), Path(out)
-    config = read_run(run_dir, scenario)
+    config = read_run(run_dir)
+    run_info = read_run_info(run_dir, scenario)
     weights, origin = run_weights(run_dir, which)
     network = build_network(config.network, scenario.grid.shape)
     network.load_state_dict(weights)
@@ -121,7 +122,6 @@ def export_run(
     scripted = to_torchscript(network)
 
     summary = json.loads((run_dir / SUMMARY_FILE).read_text())
-    run_info = json.loads((run_dir / RUN_FILE).read_text())
     card: dict[str, Any] = {
         "schema_version": CARD_SCHEMA_VERSION,
         # A run that learned from demonstrations is told apart in tables: `ddqn-demo`.

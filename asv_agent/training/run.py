@@ -316,11 +316,27 @@ def read_run(run_dir: str | Path, scenario: Scenario | None = None) -> TrainConf
         raise InputError(str(run_dir), f"is not a training run (no {CONFIG_FILE})")
     config = load_config(run_dir / CONFIG_FILE)
     if scenario is not None:
-        info = json.loads((run_dir / RUN_FILE).read_text())
-        if info["scenario_hash"] != scenario.hash:
-            raise InputError(
-                str(run_dir / RUN_FILE),
-                f"the run is on scenario {info['scenario']!r}, not {scenario.name!r}",
-                "scenario_hash",
-            )
+        read_run_info(run_dir, scenario)
     return config
+
+
+def read_run_info(run_dir: str | Path, scenario: Scenario | None = None) -> dict[str, Any]:
+    """A run folder's run.json (scenario name and hash, machine), checked against `scenario`.
+
+    The one reader of the file: a missing or unreadable one, or one without the scenario's
+    name and hash, means the folder is not a training run.
+    """
+    run_dir = Path(run_dir)
+    try:
+        info = json.loads((run_dir / RUN_FILE).read_text())
+    except (OSError, ValueError):
+        info = None
+    if not isinstance(info, dict) or not {"scenario", "scenario_hash"} <= info.keys():
+        raise InputError(str(run_dir), f"is not a training run (no readable {RUN_FILE})")
+    if scenario is not None and info["scenario_hash"] != scenario.hash:
+        raise InputError(
+            str(run_dir / RUN_FILE),
+            f"the run is on scenario {info['scenario']!r}, not {scenario.name!r}",
+            "scenario_hash",
+        )
+    return info
