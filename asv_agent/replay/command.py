@@ -19,7 +19,7 @@ from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.actions import Action
 from asv_agent.replay.counterfactual import Counterfactual, counterfactual, simulate
 from asv_agent.replay.recorded import RecordedMission, load_recorded_mission
-from asv_agent.replay.resolve import recorded_policy, recorded_scenario
+from asv_agent.replay.resolve import ResolvedPolicy, recorded_policy, recorded_scenario
 from asv_agent.replay.track import FlownTrack, from_recorded, trajectory_metrics
 from asv_agent.replay.verify import VerifyResult, format_divergence, verify
 
@@ -50,12 +50,15 @@ def replay_log(
     )
     sections = []
     status = 0
+    resolved = None  # the recorded policy, once --verify has loaded it
     if check:
-        result = _verify(recorded, scenario, models_dirs, out, err)
+        result, resolved = _verify(recorded, scenario, models_dirs, out, err)
         sections.append(_verify_section(result, recorded))
         status = 0 if result.ok else 1
     if other_policy is not None:
-        outcome, rows = _counterfactual(recorded, scenario, other_policy, models_dirs, out)
+        outcome, rows = _counterfactual(
+            recorded, scenario, other_policy, models_dirs, out, resolved
+        )
         sections.append(_counterfactual_section(outcome, rows, recorded))
     if not check and other_policy is None:
         _print_metrics(trajectory_metrics(scenario, _cells(recorded, scenario)), out)
@@ -93,7 +96,9 @@ def _cells(recorded: RecordedMission, scenario: Scenario):
     return np.array(recorded.trajectory(scenario.grid.shape[1]), dtype=np.intp)
 
 
-def _verify(recorded, scenario, models_dirs, out: TextIO, err: TextIO) -> VerifyResult:
+def _verify(
+    recorded, scenario, models_dirs, out: TextIO, err: TextIO
+) -> tuple[VerifyResult, ResolvedPolicy]:
     resolved = recorded_policy(recorded, scenario, models_dirs)
     if resolved.note:
         print(f"asv-agent: warning: {resolved.note}", file=err)
@@ -106,10 +111,13 @@ def _verify(recorded, scenario, models_dirs, out: TextIO, err: TextIO) -> Verify
         more = "…" if len(steps) > SHOWN_DIVERGENT_STEPS else ""
         count = "1 decision diverges" if len(steps) == 1 else f"{len(steps)} decisions diverge"
         print(f"{count}, at step{'s' if len(steps) > 1 else ''} {shown}{more}", file=out)
-    return result
+    return result, resolved
 
 
-def _counterfactual(recorded, scenario, spec: str, models_dirs, out: TextIO):
+def _counterfactual(
+    recorded, scenario, spec: str, models_dirs, out: TextIO, resolved: ResolvedPolicy | None
+):
+    """`resolved` is the recorded policy if --verify already loaded it (`simulate` resets it)."""
     from asv_agent.policy.factory import make_policy
 
     policy = make_policy(spec, scenario)
@@ -129,7 +137,9 @@ def _counterfactual(recorded, scenario, spec: str, models_dirs, out: TextIO):
     )
     columns = {f"flown ({recorded_name})": outcome.flown}
     try:  # the recorded policy in simulation tells the water's effects from the policy's
-        mine = recorded_policy(recorded, scenario, models_dirs).policy
+        if resolved is None:
+            resolved = recorded_policy(recorded, scenario, models_dirs)
+        mine = resolved.policy
         columns[f"{recorded_name}, simulated"] = simulate(
             scenario, mine, _cells(recorded, scenario), recorded.start.policy_seed
         )[1]

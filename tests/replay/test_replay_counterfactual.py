@@ -45,3 +45,28 @@ def test_the_command_prints_agreement_and_the_metrics_side_by_side(lookahead_fli
 def test_an_unknown_other_policy_exits_2(greedy_flight, capsys):
     assert main(["replay", str(greedy_flight.log), "--policy", "nonsense"]) == 2
     assert "unknown policy 'nonsense'" in capsys.readouterr().err
+
+
+def test_verify_with_policy_loads_the_recorded_policy_once_and_simulates_it_the_same(
+    lookahead_flight, capsys, monkeypatch
+):
+    from asv_agent.replay import command
+
+    def counterfactual_lines(out):
+        lines = out.splitlines()
+        return lines[
+            next(i for i, line in enumerate(lines) if line.startswith("counterfactual:")) :
+        ]
+
+    assert main(["replay", str(lookahead_flight.log), "--policy", "greedy"]) == 0
+    alone = counterfactual_lines(capsys.readouterr().out)
+    loads = []
+    resolve = command.recorded_policy
+    monkeypatch.setattr(
+        command, "recorded_policy", lambda *args: loads.append(args) or resolve(*args)
+    )
+    assert main(["replay", str(lookahead_flight.log), "--verify", "--policy", "greedy"]) == 0
+    out = capsys.readouterr().out
+    assert len(loads) == 1  # --verify's policy, reset and reused for the simulation
+    assert any("lookahead, simulated" in line for line in alone)
+    assert counterfactual_lines(out) == alone
