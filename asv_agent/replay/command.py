@@ -48,18 +48,20 @@ def replay_log(
         f"(seed {start.policy_seed}), {recorded.steps} steps, {len(recorded.decisions)} decisions",
         file=out,
     )
-    sections = []
+    sections = []  # of the report, made only when one is asked for
     status = 0
     resolved = None  # the recorded policy, once --verify has loaded it
     if check:
-        result, resolved = _verify(recorded, scenario, models_dirs, out, err)
-        sections.append(_verify_section(result, recorded))
+        result, resolved, divergence = _verify(recorded, scenario, models_dirs, out, err)
+        if report_dir is not None:
+            sections.append(_verify_section(result, divergence))
         status = 0 if result.ok else 1
     if other_policy is not None:
         outcome, rows = _counterfactual(
             recorded, scenario, other_policy, models_dirs, out, resolved
         )
-        sections.append(_counterfactual_section(outcome, rows, recorded))
+        if report_dir is not None:
+            sections.append(_counterfactual_section(outcome, rows, recorded))
     if not check and other_policy is None:
         _print_metrics(trajectory_metrics(scenario, _cells(recorded, scenario)), out)
     if report_dir is not None:
@@ -98,20 +100,23 @@ def _cells(recorded: RecordedMission, scenario: Scenario):
 
 def _verify(
     recorded, scenario, models_dirs, out: TextIO, err: TextIO
-) -> tuple[VerifyResult, ResolvedPolicy]:
+) -> tuple[VerifyResult, ResolvedPolicy, str | None]:
+    """The result, the policy it was made with, and the first divergence as printed (or None)."""
     resolved = recorded_policy(recorded, scenario, models_dirs)
     if resolved.note:
         print(f"asv-agent: warning: {resolved.note}", file=err)
     result = verify(recorded, scenario, resolved.policy)
     print(f"decisions: {result.decisions}, matched: {result.matched}", file=out)
+    divergence = None
     if not result.ok:
-        print(format_divergence(result.first, recorded.source, result.decisions), file=out)
+        divergence = format_divergence(result.first, recorded.source, result.decisions)
+        print(divergence, file=out)
         steps = [d.recorded.step for d in result.divergences]
         shown = ", ".join(map(str, steps[:SHOWN_DIVERGENT_STEPS]))
         more = "…" if len(steps) > SHOWN_DIVERGENT_STEPS else ""
         count = "1 decision diverges" if len(steps) == 1 else f"{len(steps)} decisions diverge"
         print(f"{count}, at step{'s' if len(steps) > 1 else ''} {shown}{more}", file=out)
-    return result, resolved
+    return result, resolved, divergence
 
 
 def _counterfactual(
@@ -176,18 +181,15 @@ def _share(value: float) -> str:
     return "–" if not math.isfinite(value) else f"{value:.3f}"
 
 
-def _verify_section(result: VerifyResult, recorded: RecordedMission):
+def _verify_section(result: VerifyResult, divergence: str | None):
     from asv_agent.report.mission_report import ReportSection
 
     text = (
         f"The recorded policy, re-run on the {result.decisions} states rebuilt from the recorded "
         f"cells: {result.matched} decisions came out as recorded."
     )
-    detail = None
-    if result.first is not None:
-        detail = format_divergence(result.first, recorded.source, result.decisions)
     rows = [("decisions", str(result.decisions)), ("matched", str(result.matched))]
-    return ReportSection("Verification", rows, text=text, preformatted=detail)
+    return ReportSection("Verification", rows, text=text, preformatted=divergence)
 
 
 def _counterfactual_section(outcome: Counterfactual, table, recorded: RecordedMission):
