@@ -31,7 +31,7 @@ from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.actions import Action
 from asv_agent.patrol.history import VisitHistory
 from asv_agent.patrol.render import STATE_FORMATS, STATE_LAYOUT, Rgb2Renderer, render_state
-from asv_agent.policy.base import Decision, decide
+from asv_agent.policy.base import Decision, decide, mask_illegal
 
 MODEL_CARD_FILE = "model_card.json"
 CARD_SCHEMA_VERSION = 1
@@ -280,7 +280,7 @@ class QLookaheadPolicy:
             value += self.gamma**level * reward
             leaves.apply(targets)
         q = self.base.scores(self.base.states_of(leaves))
-        q = np.where(self._legal[leaves.cell], q, -np.inf).max(axis=1)
+        q = mask_illegal(q, self._legal[leaves.cell]).max(axis=1)
         value += self.gamma**self.depth * q
         scores = np.full(legal.shape, -np.inf)
         firsts = np.concatenate([f for f, _ in plans])

@@ -33,9 +33,10 @@ import torch.nn.functional as F
 from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.actions import N_ACTIONS
 from asv_agent.patrol.batch import BatchedPatrol
+from asv_agent.policy.base import mask_illegal
 from asv_agent.policy.factory import make_policy
 from asv_agent.training.config import TrainConfig
-from asv_agent.training.networks import build_network
+from asv_agent.training.networks import build_network, mask_illegal_scores
 from asv_agent.training.replay import ReplayMemory
 
 
@@ -77,7 +78,7 @@ class EpsilonGreedy:
             return random_actions
         q = q_values(states)
         if self.use_mask:
-            q = np.where(legal, q, -np.inf)
+            q = mask_illegal(q, legal)
         return np.where(explore, random_actions, np.argmax(q, axis=1))
 
 
@@ -235,8 +236,7 @@ class DqnLearner:
         with torch.no_grad():
             next_online = self.online(next_states)
             if config.action_mask:
-                illegal = ~torch.from_numpy(batch.next_legal).to(device)
-                next_online = next_online.masked_fill(illegal, -torch.inf)
+                next_online = mask_illegal_scores(next_online, batch.next_legal)
             if self.target is None:
                 next_value = next_online.max(dim=1).values
             else:

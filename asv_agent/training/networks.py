@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -47,6 +48,12 @@ class NetworkSpec:
     grid_shape: tuple[int, int]
     n_parameters: int
     input: str  # "uint8 (N, H, W, 3) HWC" or "uint8 (N, 2) row, col"
+
+
+def mask_illegal_scores(scores: Tensor, legal: np.ndarray) -> Tensor:
+    """(N, 8) scores with the illegal moves at −∞: `policy.base.mask_illegal` for tensors."""
+    illegal = ~torch.from_numpy(np.ascontiguousarray(legal)).to(scores.device)
+    return scores.masked_fill(illegal, -torch.inf)
 
 
 def hwc_uint8_to_chw_float(states: Tensor) -> Tensor:

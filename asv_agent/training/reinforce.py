@@ -18,7 +18,7 @@ from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.batch import BatchedPatrol
 from asv_agent.training.config import TrainConfig
 from asv_agent.training.dqn import EpochStats, state_shape
-from asv_agent.training.networks import build_network
+from asv_agent.training.networks import build_network, mask_illegal_scores
 
 
 def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
@@ -61,8 +61,7 @@ class ReinforceLearner:
     def _masked(self, logits: torch.Tensor, legal: np.ndarray) -> torch.Tensor:
         if not self.config.action_mask:
             return logits
-        illegal = ~torch.from_numpy(np.ascontiguousarray(legal)).to(self.device)
-        return logits.masked_fill(illegal, -torch.inf)
+        return mask_illegal_scores(logits, legal)
 
     def run_epoch(self, epoch: int) -> EpochStats:
         config, sim = self.config, self.sim
