@@ -1,7 +1,8 @@
 """The states of §IV-B: position, RGB-1 and RGB-2, all uint8.
 
 Memory layout, named once: images are **HWC** (rows, cols, channel), as Gymnasium expects.
-`hwc_to_chw` is the one place where they become CHW for torch.
+`asv_agent.training.networks.hwc_uint8_to_chw_float` is the one place where they become CHW
+for torch.
 """
 
 from __future__ import annotations
@@ -16,11 +17,6 @@ AGENT_RGB = (255, 0, 0)
 VISITED_RGB = (255, 255, 255)  # RGB-1 only
 NEVER_VISITED_RGB = (0, 0, 0)  # RGB-1 only
 STATE_FORMATS = ("rgb2", "rgb1", "position")
-
-
-def hwc_to_chw(states: np.ndarray) -> np.ndarray:
-    """(…, H, W, 3) → (…, 3, H, W), the layout of the torch networks (a view, no copy)."""
-    return np.moveaxis(states, -1, -3)
 
 
 class Rgb2Renderer:
