@@ -117,10 +117,18 @@ class TrainConfig:
             out.append(f"select_metric must be one of {', '.join(SELECT_METRICS)}")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
             out.append(f"device must be auto, cpu or cuda[:N], not {self.device!r}")
-        for name in ("epochs", "n_envs", "update_every", "batch_size", "memory_size", "n_step"):
-            if getattr(self, name) < 1:
-                out.append(f"{name} must be at least 1")
-        for name in ("target_copy_epochs", "threads", "eval_episodes", "pg_chunk_steps"):
+        for name in (
+            "epochs",
+            "n_envs",
+            "update_every",
+            "batch_size",
+            "memory_size",
+            "n_step",
+            "target_copy_epochs",
+            "threads",
+            "eval_episodes",
+            "pg_chunk_steps",
+        ):
             if getattr(self, name) < 1:
                 out.append(f"{name} must be at least 1")
         if not 0.0 < self.gamma <= 1.0:
