@@ -320,14 +320,12 @@ class MissionDaemon:
     async def _hold_and_back_off(self, record: DecisionRecord) -> None:
         """Every candidate was rejected: hold, alert, and try again after a growing pause."""
         retry_s = getattr(self, "_retry_s", self.mission.retry_initial_s)
-        self._alert(
+        await self._alert_and_hold(
             "all_rejected",
             f"all {len(record.candidates)} waypoints rejected; holding, retry in {retry_s:g} s",
+            why="all waypoints rejected",
         )
-        if not self._operator_has_vehicle(self.link.telemetry):
-            await self._command_mode(FlightMode.HOLD, why="all waypoints rejected")
-        await self._sleep(self._scaled(retry_s, floor_s=0.05))
-        self._retry_s = min(retry_s * 2, self.mission.retry_max_s)
+        self._retry_s = await self._back_off(retry_s)
 
     async def _travel(self, waypoint: Waypoint, upload: UploadResult) -> bool:
         """Wait until the waypoint is reached, handling whatever happens on the way.
@@ -525,12 +523,13 @@ class MissionDaemon:
                 # Keep the samples in memory and the boat still until the store takes them:
                 # one alert and one hold, then retries with a growing pause.
                 if retry_s is None:
-                    self._alert("store_full", f"cannot write samples ({error}); holding")
-                    if not self._operator_has_vehicle(self.link.telemetry):
-                        await self._command_mode(FlightMode.HOLD, why="data store full")
+                    await self._alert_and_hold(
+                        "store_full",
+                        f"cannot write samples ({error}); holding",
+                        why="data store full",
+                    )
                     retry_s = self.mission.retry_initial_s
-                await self._sleep(self._scaled(retry_s, floor_s=0.05))
-                retry_s = min(retry_s * 2, self.mission.retry_max_s)
+                retry_s = await self._back_off(retry_s)
         if retry_s is not None:
             self._event("storage_restored", step=self.step)
         self.samples += added
@@ -548,13 +547,14 @@ class MissionDaemon:
     async def _wait_for_storage(self) -> None:
         """The mission log cannot be written (disk full): hold, and retry until it can. The
         events wait in memory meanwhile; the journal still gets every one of them."""
-        self._alert("log_unwritable", f"cannot write the mission log ({self.log.last_error})")
-        if not self._operator_has_vehicle(self.link.telemetry):
-            await self._command_mode(FlightMode.HOLD, why="mission log cannot be written")
+        await self._alert_and_hold(
+            "log_unwritable",
+            f"cannot write the mission log ({self.log.last_error})",
+            why="mission log cannot be written",
+        )
         retry_s = self.mission.retry_initial_s
         while not self.log.flush():
-            await self._sleep(self._scaled(retry_s, floor_s=0.05))
-            retry_s = min(retry_s * 2, self.mission.retry_max_s)
+            retry_s = await self._back_off(retry_s)
         self._event("storage_restored", step=self.step)
 
     async def _end_of_budget(self) -> None:
@@ -700,6 +700,18 @@ class MissionDaemon:
     def _alert(self, kind: str, message: str) -> None:
         self.alerts += 1
         self._event("alert", step=self.step, kind=kind, message=message, level="warning")
+
+    async def _alert_and_hold(self, kind: str, message: str, why: str) -> None:
+        """Alert, then hold the boat, unless an operator has it."""
+        self._alert(kind, message)
+        if not self._operator_has_vehicle(self.link.telemetry):
+            await self._command_mode(FlightMode.HOLD, why=why)
+
+    async def _back_off(self, retry_s: float) -> float:
+        """Pause `retry_s` (scaled, at least 0.05 s); return the pause for the next try, twice
+        as long up to `retry_max_s`."""
+        await self._sleep(self._scaled(retry_s, floor_s=0.05))
+        return min(retry_s * 2, self.mission.retry_max_s)
 
     def _visit_event(self, cell: int, reached_by: str, target: int | None = None) -> None:
         self._event(
