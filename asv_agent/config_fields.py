@@ -147,7 +147,7 @@ class FieldReader:
         return value
 
     def path(self, value: Any, name: str, base_dir: Path) -> Path:
-        """A non-empty string naming a file, resolved against `base_dir`."""
+        """A non-empty string naming a file or folder, resolved against `base_dir`."""
         return (base_dir / self.text(value, name)).resolve()
 
     def choice(self, value: Any, name: str, choices: tuple[str, ...]) -> str:

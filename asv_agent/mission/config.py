@@ -86,7 +86,7 @@ def config_from_mapping(data: Any, source: str, base_dir: Path = Path(".")) -> D
         if key in top:
             values[key] = _path_or_name(r.text(top[key], key), base_dir)
     if "data_dir" in top:
-        values["data_dir"] = (base_dir / r.text(top["data_dir"], "data_dir")).resolve()
+        values["data_dir"] = r.path(top["data_dir"], "data_dir", base_dir)
     if "log_fsync" in top:
         values["log_fsync"] = r.boolean(top["log_fsync"], "log_fsync")
     if "autopilot" in top:
