@@ -97,6 +97,7 @@ class MissionLog:
 class MissionLogContents:
     records: list[dict[str, Any]]
     problems: list[str] = field(default_factory=list)  # torn or unreadable lines, skipped
+    lines: list[int] = field(default_factory=list)  # the line (from 1) of each of `records`
 
 
 def read_mission_log(path: str | Path) -> MissionLogContents:
@@ -129,6 +130,7 @@ def read_mission_log(path: str | Path) -> MissionLogContents:
                 f"line {index + 1}",
             )
         contents.records.append(record)
+        contents.lines.append(index + 1)
     return contents
 
 

@@ -109,7 +109,7 @@ def _verify(
     print(f"decisions: {result.decisions}, matched: {result.matched}", file=out)
     divergence = None
     if not result.ok:
-        divergence = format_divergence(result.first, recorded.source, result.decisions)
+        divergence = format_divergence(result.first, recorded, result.decisions)
         print(divergence, file=out)
         steps = [d.recorded.step for d in result.divergences]
         shown = ", ".join(map(str, steps[:SHOWN_DIVERGENT_STEPS]))

@@ -9,8 +9,6 @@ the line and the field. Cells stay (row, col) pairs here, as the log writes them
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -133,6 +131,11 @@ class RecordedMission:
     duration_s: float  # monotonic time from each start to its segment's last event, summed
     problems: tuple[str, ...] = ()  # torn lines that were skipped
     visits: tuple[RecordedVisit, ...] = field(default=())  # the final trajectory, by step
+    lines: dict[int, int] = field(default_factory=dict)  # seq → its line in the log (the first)
+
+    def where(self, seq: int) -> str:
+        """Where the event `seq` is in the log, for an error message: its line if known."""
+        return _where(self.lines, seq)
 
     @property
     def start(self) -> RecordedStart:
@@ -150,32 +153,37 @@ class RecordedMission:
 def load_recorded_mission(path: str | Path) -> RecordedMission:
     """Read and check a mission log (InputError naming the file and line if it is bad)."""
     contents = read_mission_log(path)
-    source = str(path)
-
-    def locate(seq: int) -> str:
-        line = line_of_seq(Path(path), seq)
-        return f"line {line}" if line is not None else f"event seq {seq}"
-
-    return parse_mission(contents.records, source, tuple(contents.problems), locate)
+    lines: dict[int, int] = {}
+    for record, line in zip(contents.records, contents.lines, strict=True):
+        seq = record.get("seq")
+        if isinstance(seq, int | float):  # a float seq is refused, but still located
+            lines.setdefault(seq, line)
+    return parse_mission(contents.records, str(path), tuple(contents.problems), lines)
 
 
 def parse_mission(
     records: list[dict[str, Any]],
     source: str,
     problems: tuple[str, ...] = (),
-    locate: Callable[[int], str] | None = None,
+    lines: dict[int, int] | None = None,
 ) -> RecordedMission:
-    """The `RecordedMission` of a log's events, in the order they were written."""
-    return _Parser(source, locate or (lambda seq: f"event seq {seq}")).parse(records, problems)
+    """The `RecordedMission` of a log's events, in the order they were written. `lines` maps
+    a seq to its line in the file, for error messages (without it they name the seq)."""
+    return _Parser(source, lines or {}).parse(records, problems)
+
+
+def _where(lines: dict[int, int], seq: int) -> str:
+    line = lines.get(seq)
+    return f"line {line}" if line is not None else f"event seq {seq}"
 
 
 class _Parser:
-    def __init__(self, source: str, locate: Callable[[int], str]) -> None:
+    def __init__(self, source: str, lines: dict[int, int]) -> None:
         self.source = source
-        self.locate = locate
+        self.lines = lines
 
     def fail(self, record: dict[str, Any], name: str | None, problem: str) -> InputError:
-        where = self.locate(int(record.get("seq", -1)))
+        where = _where(self.lines, int(record.get("seq", -1)))
         what = record.get("event", "event") if name is None else f"{record.get('event')}.{name}"
         return InputError(self.source, problem, f"{where}: {what}")
 
@@ -410,6 +418,7 @@ class _Parser:
             duration_s=duration_s,
             problems=problems,
             visits=tuple(visits),
+            lines=self.lines,
         )
 
     def sample(self, record) -> RecordedSample:
@@ -442,21 +451,3 @@ class _Parser:
             lon_deg=lon,
             time_unix_s=self.number(record, "time_unix_s", optional=True),
         )
-
-
-def line_of_seq(path: Path, seq: int) -> int | None:
-    """The line of the event with sequence number `seq` (only looked up to report an error)."""
-    try:
-        lines = path.read_bytes().split(b"\n")
-    except OSError:
-        return None
-    for number, line in enumerate(lines, start=1):
-        if b'"seq"' not in line:
-            continue
-        try:
-            record = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(record, dict) and record.get("seq") == seq:
-            return number
-    return None

@@ -19,7 +19,7 @@ from asv_agent.lake.catalog import load_scenario
 from asv_agent.lake.scenario import Scenario
 from asv_agent.policy.base import Policy
 from asv_agent.policy.factory import MODEL_SUFFIX, SEARCH_MARK, make_policy
-from asv_agent.replay.recorded import RecordedMission, line_of_seq
+from asv_agent.replay.recorded import RecordedMission
 
 PROJECT_MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
@@ -49,9 +49,7 @@ def recorded_scenario(recorded: RecordedMission) -> Scenario:
         row, col = visit.cell
         if not scenario.grid.is_visitable(row, col):
             problem = f"step {visit.step} visits cell {[row, col]}, not a water cell of the grid"
-            line = line_of_seq(Path(recorded.source), visit.seq)
-            where = f"line {line}" if line is not None else f"event seq {visit.seq}"
-            raise InputError(recorded.source, problem, where)
+            raise InputError(recorded.source, problem, recorded.where(visit.seq))
     return scenario
 
 

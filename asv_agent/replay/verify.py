@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.actions import Action
@@ -22,7 +21,7 @@ from asv_agent.replay.decisions import (
     redecide,
     replay_decisions,
 )
-from asv_agent.replay.recorded import RecordedDecision, RecordedMission, line_of_seq
+from asv_agent.replay.recorded import RecordedDecision, RecordedMission
 
 # Scores are float32 network outputs or float64 planner values, written with full precision;
 # this only absorbs the last bits that batching a network's forward pass may change.
@@ -111,11 +110,10 @@ def scores_close(a: tuple[float | None, ...], b: tuple[float | None, ...]) -> bo
     return True
 
 
-def format_divergence(divergence: Divergence, source: str, total: int) -> str:
-    """The first diverging decision, recorded and replayed side by side."""
+def format_divergence(divergence: Divergence, recorded: RecordedMission, total: int) -> str:
+    """The first diverging decision (of `recorded`'s), recorded and replayed side by side."""
     rec, rep = divergence.recorded, divergence.replayed
-    line = line_of_seq(Path(source), rec.seq)
-    where = f"line {line}" if line is not None else f"event seq {rec.seq}"
+    source, where = recorded.source, recorded.where(rec.seq)
     mark = {name: "*" if name in divergence.fields else " " for name in FIELDS}
     walk = " ".join(f"{Action(u.action).name}({u.reason or '?'})" for u in rec.uploads)
     expected = " ".join(_names(rep.candidates[: max(len(rec.uploads), 1)]))

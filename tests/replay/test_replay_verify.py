@@ -89,6 +89,21 @@ def test_a_tampered_visit_shows_in_the_states_that_follow(greedy_flight, tmp_pat
     assert "first divergence: decision 1 of" in out and "state_sha256" in out
 
 
+def test_a_divergence_names_the_line_of_its_decision_counting_blank_lines(
+    greedy_flight, tmp_path, capsys
+):
+    events = read_events(greedy_flight.log)
+    index = [i for i, e in enumerate(events) if e["event"] == "decision"][3]
+    events[index]["ranking"][:2] = events[index]["ranking"][1::-1]
+    lines = [json.dumps(e) for e in events]
+    lines[1:1] = ["", "   "]  # blank lines count as lines of the file
+    log = tmp_path / "blank.jsonl"
+    log.write_text("\n".join(lines) + "\n")
+    status, out, _ = run(capsys, log, "--verify")
+    assert status == 1
+    assert "first divergence: decision 4 of" in out and f"(line {index + 3} of {log})" in out
+
+
 def test_a_torn_last_line_is_reported_and_skipped(greedy_flight, tmp_path, capsys):
     log = tmp_path / "torn.jsonl"
     log.write_bytes(greedy_flight.log.read_bytes() + b'{"v":1,"seq":9999,"event":"fi')
