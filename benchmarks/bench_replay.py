@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import os
 import platform
 import subprocess
@@ -52,30 +51,12 @@ FLIGHT_TIMEOUT_S = 600.0
 
 def untrained_model(network_name: str, folder: Path) -> Path:
     """A model file of an untrained network, with a card valid for the scenario."""
-    import torch
+    from asv_agent.training.export import export_untrained
 
-    from asv_agent.patrol.actions import Action
-    from asv_agent.policy.dqn import CARD_SCHEMA_VERSION, MODEL_CARD_FILE, quiet_torchscript
-    from asv_agent.training.networks import build_network
-
-    scenario = load_scenario(SCENARIO)
-    torch.manual_seed(0)
-    network = build_network(network_name, scenario.grid.shape).eval()
-    card = {
-        "schema_version": CARD_SCHEMA_VERSION,
-        "policy_name": f"untrained-{network_name}",
-        "scenario": {"name": scenario.name, "hash": scenario.hash},
-        "state": {"format": "rgb2", "layout": "HWC", "dtype": "uint8"},
-        "actions": [a.name for a in Action],
-        "output": "q_values",
-        "network": {"name": network_name},
-    }
     path = folder / f"untrained-{network_name}.pt"
-    with quiet_torchscript():
-        torch.jit.save(
-            torch.jit.script(network), str(path), _extra_files={MODEL_CARD_FILE: json.dumps(card)}
-        )
-    return path
+    return export_untrained(
+        load_scenario(SCENARIO), path, network_name, policy_name=f"untrained-{network_name}"
+    )
 
 
 def fly(policy: str, scenario: str, steps: int, folder: Path) -> Path:

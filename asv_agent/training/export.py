@@ -37,7 +37,7 @@ from asv_agent.policy.dqn import (
 )
 from asv_agent.training.checkpoint import load_checkpoint
 from asv_agent.training.dqn import state_shape
-from asv_agent.training.networks import build_network, network_spec
+from asv_agent.training.networks import POSITIONAL_NETWORKS, build_network, network_spec
 from asv_agent.training.run import (
     BEST_FILE,
     CHECKPOINT_FILE,
@@ -158,6 +158,37 @@ def export_run(
     }
     # The card as a reader of the file sees it (JSON types: lists, not tuples).
     return json.loads(_write(scripted, card, out))
+
+
+def export_untrained(
+    scenario: Scenario,
+    out: str | Path,
+    network_name: str = "ego-cnn",
+    *,
+    seed: int = 0,
+    policy_name: str = "untrained",
+) -> Path:
+    """Write `out`: an untrained network (weights from `torch.manual_seed(seed)`) with a card.
+
+    For tests and benchmarks, where loading, verifying or timing a model matters and its
+    weights do not. The card is an export's for `scenario` (Q-values, the network's state
+    format), without training or evaluation.
+    """
+    out = Path(out)
+    torch.manual_seed(seed)
+    network = build_network(network_name, scenario.grid.shape).eval()
+    state_format = "position" if network_name in POSITIONAL_NETWORKS else "rgb2"
+    card: dict[str, Any] = {
+        "schema_version": CARD_SCHEMA_VERSION,
+        "policy_name": policy_name,
+        "scenario": scenario_card(scenario),
+        "state": state_card(scenario, state_format),
+        "actions": ACTION_ORDER,
+        "output": "q_values",
+        "network": vars(network_spec(network_name, network, scenario.grid.shape)),
+    }
+    _write(to_torchscript(network), card, out)
+    return out
 
 
 def to_torchscript(network: torch.nn.Module) -> torch.jit.ScriptModule:

@@ -31,30 +31,12 @@ def fly(folder: Path, policy: str, steps: int = STEPS, seed: int = 0) -> Flown:
 
 def untrained_model(folder: Path, network_name: str = "ego-cnn") -> Path:
     """A model file of an untrained network (seeded) with a card for the built-in lake."""
-    import torch
-
-    from asv_agent.patrol.actions import Action
-    from asv_agent.policy.dqn import CARD_SCHEMA_VERSION, MODEL_CARD_FILE, quiet_torchscript
-    from asv_agent.training.networks import build_network
+    from asv_agent.training.export import export_untrained
 
     scenario = load_scenario(SCENARIO_NAME)
-    torch.manual_seed(0)
-    network = build_network(network_name, scenario.grid.shape).eval()
-    card = {
-        "schema_version": CARD_SCHEMA_VERSION,
-        "policy_name": "untrained",
-        "scenario": {"name": scenario.name, "hash": scenario.hash},
-        "state": {"format": "rgb2", "layout": "HWC", "dtype": "uint8"},
-        "actions": [a.name for a in Action],
-        "output": "q_values",
-    }
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "untrained.pt"
-    with quiet_torchscript():
-        torch.jit.save(
-            torch.jit.script(network), str(path), _extra_files={MODEL_CARD_FILE: json.dumps(card)}
-        )
-    return path
+    return export_untrained(
+        scenario, folder / "untrained.pt", network_name, policy_name="untrained"
+    )
 
 
 @pytest.fixture(scope="session")

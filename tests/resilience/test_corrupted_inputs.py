@@ -16,21 +16,13 @@ import zipfile
 from pathlib import Path
 
 import pytest
-import torch
 from structlog.testing import capture_logs
 
 from asv_agent.cli.main import main
 from asv_agent.errors import InputError
 from asv_agent.mission.log import read_mission_log
-from asv_agent.policy.dqn import (
-    ACTION_ORDER,
-    CARD_SCHEMA_VERSION,
-    MODEL_CARD_FILE,
-    load_model,
-    quiet_torchscript,
-)
-from asv_agent.training.export import scenario_card, state_card, to_torchscript
-from asv_agent.training.networks import build_network
+from asv_agent.policy.dqn import load_model
+from asv_agent.training.export import export_untrained
 from tests.mission.harness import flying
 from tests.resilience.checks import SCENARIO, assert_resilient
 
@@ -40,20 +32,8 @@ SEED = 5
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory) -> Path:
     """A model file as the exporter writes one (TorchScript, card inside) for the lake."""
-    torch.manual_seed(SEED)
-    network = build_network("ego-cnn", SCENARIO.grid.shape).eval()
-    card = {
-        "schema_version": CARD_SCHEMA_VERSION,
-        "policy_name": "ddqn",
-        "scenario": scenario_card(SCENARIO),
-        "state": state_card(SCENARIO, "rgb2"),
-        "actions": ACTION_ORDER,
-        "output": "q_values",
-    }
     path = tmp_path_factory.mktemp("model") / "model.pt"
-    extra = {MODEL_CARD_FILE: json.dumps(card)}
-    with quiet_torchscript():
-        torch.jit.save(to_torchscript(network), str(path), _extra_files=extra)
+    export_untrained(SCENARIO, path, "ego-cnn", seed=SEED, policy_name="ddqn")
     load_model(path, SCENARIO)  # the file itself is good: what follows is its corruption
     return path
 
