@@ -34,13 +34,16 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from asv_agent.lake.catalog import load_scenario
-from asv_agent.mission.dry_run import DEFAULT_SPEEDUP, dry_run_config, free_udp_port
+from asv_agent.mission.dry_run import (
+    DEFAULT_SPEEDUP,
+    dry_run_config,
+    free_udp_port,
+    start_simulator,
+)
 from asv_agent.mission.service import prepare, run_mission
 from asv_agent.replay.recorded import load_recorded_mission
 from asv_agent.replay.resolve import recorded_policy, recorded_scenario
 from asv_agent.replay.verify import verify
-from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
-from asv_agent.sim.config import SimConfig, default_home_deg
 from benchmarks.machine import cpu_model, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,18 +73,7 @@ def fly(policy: str, scenario: str, steps: int, folder: Path) -> Path:
         port=port, steps=steps, policy=policy, scenario=scenario, data_dir=folder
     )
     prepared = prepare(config)
-    home_lat, home_lon = default_home_deg(prepared.scenario)
-    sim = SimulatedAutopilotThread(
-        SimConfig(
-            endpoints=(loopback_endpoint("udpout", port),),
-            speedup=DEFAULT_SPEEDUP,
-            home_lat_deg=home_lat,
-            home_lon_deg=home_lon,
-            scenario=prepared.scenario,
-            start_armed=True,
-            battery_capacity_ah=10_000.0,
-        )
-    ).start()
+    sim = start_simulator(prepared.scenario, port, battery_capacity_ah=10_000.0)
     try:
         flight = run_mission(prepared, time_scale=DEFAULT_SPEEDUP, handle_signals=False)
         summary, log_path = asyncio.run(asyncio.wait_for(flight, FLIGHT_TIMEOUT_S))

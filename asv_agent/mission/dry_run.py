@@ -77,8 +77,12 @@ def start_simulator(
     faults=None,
     autopilot: str = "ardupilot",
     seed: int = 0,
+    battery_capacity_ah: float | None = None,
 ):
-    """The simulated autopilot on its own thread, armed, in the middle of the lake."""
+    """The simulated autopilot on its own thread, armed, in the middle of the lake.
+
+    `battery_capacity_ah`: None keeps the simulator's default battery.
+    """
     from asv_agent.sim.autopilot import SimulatedAutopilotThread, loopback_endpoint
     from asv_agent.sim.config import SimConfig, default_home_deg
     from asv_agent.sim.faults import FaultConfig
@@ -95,6 +99,7 @@ def start_simulator(
         faults=faults or FaultConfig(),
         seed=seed,
         start_armed=True,
+        **({} if battery_capacity_ah is None else {"battery_capacity_ah": battery_capacity_ah}),
     )
     return SimulatedAutopilotThread(config).start()
 
