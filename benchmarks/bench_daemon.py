@@ -33,6 +33,7 @@ from asv_agent.mission.log import read_mission_log
 from asv_agent.patrol.actions import transition_tables
 from asv_agent.patrol.history import VisitHistory
 from asv_agent.policy.factory import make_policy
+from asv_agent.replay.decisions import one_torch_thread
 from benchmarks.machine import write_record
 
 
@@ -99,19 +100,16 @@ def decision_compute(records: list[dict], policy_name: str) -> list[float]:
     next_cell, legal = transition_tables(scenario.grid.visitable)
     inside = scenario.grid.visitable.ravel()
     policy = make_policy(policy_name, scenario)
-    if hasattr(policy, "card"):
-        import torch
-
-        torch.set_num_threads(1)  # as the daemon does (asv_agent/mission/service.py)
     history = VisitHistory(scenario)
     history.reset(np.array([cells[0]]))
     policy.reset(scenario, np.array([cells[0]]), 0)
     times = []
-    for cell in cells[1:]:
-        tick = time.perf_counter()
-        decide(history, policy, next_cell, legal, inside, scenario.grid)
-        times.append(time.perf_counter() - tick)
-        history.apply(np.array([cell]))
+    with one_torch_thread():  # as the daemon runs a model (asv_agent/mission/service.py)
+        for cell in cells[1:]:
+            tick = time.perf_counter()
+            decide(history, policy, next_cell, legal, inside, scenario.grid)
+            times.append(time.perf_counter() - tick)
+            history.apply(np.array([cell]))
     return times
 
 
