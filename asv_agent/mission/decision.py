@@ -8,6 +8,7 @@ first. The shell (`daemon`) uploads them in that order until the autopilot accep
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,20 +62,37 @@ def decide(
     cell = int(history.cell[0])
     decision: Decision = policy.rank(history, legal[cell][None])
     ranking = [int(a) for a in decision.ranking[0]]
-    candidates, dropped = [], []
+    kept, dropped = split_by_fence(cell, ranking, next_cell, legal, inside_fence)
+    candidates = []
     n_cols = grid.shape[1]
-    for action in ranking:
-        if not legal[cell, action]:
-            continue
+    for action in kept:
         target = int(next_cell[cell, action])
-        if not inside_fence[target]:
-            dropped.append(action)
-            continue
         row, col = divmod(target, n_cols)
         lat, lon = grid.georef.cell_centre_latlon(row, col)
         candidates.append(Waypoint(action, target, row, col, float(lat), float(lon)))
-    scores = [None if not np.isfinite(s) else float(s) for s in decision.scores[0]]
+    scores = logged_scores(decision.scores[0])
     return DecisionRecord(state_sha256(history), scores, ranking, candidates, dropped)
+
+
+def split_by_fence(
+    cell: int,
+    ranking: Sequence[int],
+    next_cell: np.ndarray,
+    legal: np.ndarray,
+    inside_fence: np.ndarray,
+) -> tuple[list[int], list[int]]:
+    """The legal actions of `ranking` from `cell`, in its order: (kept, whose target lies
+    inside the geofence; dropped, whose target lies outside). The illegal ones are neither."""
+    kept, dropped = [], []
+    for action in ranking:
+        if legal[cell, action]:
+            (kept if inside_fence[next_cell[cell, action]] else dropped).append(action)
+    return kept, dropped
+
+
+def logged_scores(scores: np.ndarray) -> list[float | None]:
+    """One ranking's scores as the log writes them: None for −inf (illegal)."""
+    return [None if not np.isfinite(s) else float(s) for s in scores]
 
 
 def action_name(action: int) -> str:

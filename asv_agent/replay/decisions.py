@@ -25,7 +25,7 @@ import numpy as np
 from asv_agent.errors import InputError
 from asv_agent.lake.geofence import Geofence
 from asv_agent.lake.scenario import Scenario
-from asv_agent.mission.decision import decide
+from asv_agent.mission.decision import decide, logged_scores, split_by_fence
 from asv_agent.patrol.actions import transition_tables
 from asv_agent.patrol.history import VisitHistory
 from asv_agent.patrol.render import Rgb2Renderer
@@ -70,11 +70,8 @@ class DecisionContext:
         self, cell: int, ranking: tuple[int, ...]
     ) -> tuple[tuple[int, ...], tuple[int, ...]]:
         """(candidates, dropped by the fence) of a ranking, as `decide` filters it."""
-        legal = [a for a in ranking if self.legal[cell, a]]
-        inside = self.inside_fence[self.next_cell[cell, legal]] if legal else []
-        candidates = tuple(a for a, ok in zip(legal, inside, strict=True) if ok)
-        dropped = tuple(a for a, ok in zip(legal, inside, strict=True) if not ok)
-        return candidates, dropped
+        kept, dropped = split_by_fence(cell, ranking, self.next_cell, self.legal, self.inside_fence)
+        return tuple(kept), tuple(dropped)
 
 
 def walk(
@@ -208,9 +205,7 @@ def _replay_batched(recorded: RecordedMission, context: DecisionContext, policy)
                 ReplayedDecision(
                     cell=divmod(cell, context.n_cols),
                     state_sha256=hashes[begin + k],
-                    scores=tuple(
-                        None if not np.isfinite(s) else float(s) for s in decision.scores[k]
-                    ),
+                    scores=tuple(logged_scores(decision.scores[k])),
                     ranking=ranking,
                     candidates=candidates,
                     dropped_by_geofence=dropped,
