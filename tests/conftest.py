@@ -18,6 +18,10 @@ YPACARAI_LIKE_GEOREF = Georeference(
     epsg=32721, origin_easting_m=470_000.0, origin_northing_m=7_212_000.0, cell_size_m=580.0
 )
 
+# "small-lake": 5 × 6 with three land cells (two corners and an island), 27 visitable cells.
+SMALL_LAKE = np.ones((5, 6), dtype=bool)
+SMALL_LAKE[0, 0] = SMALL_LAKE[2, 3] = SMALL_LAKE[4, 5] = False
+
 
 def make_scenario(visitable, importance=None, name="hand-made", episode_steps=300):
     visitable = np.asarray(visitable, dtype=bool)

@@ -10,14 +10,12 @@ from asv_agent.evaluation.runner import evaluate_policy
 from asv_agent.patrol.actions import transition_tables
 from asv_agent.patrol.metrics import episode_metrics
 from asv_agent.policy.factory import make_policy
-from tests.conftest import make_scenario
+from tests.conftest import SMALL_LAKE, make_scenario
 
 
 @pytest.fixture
 def lake():
-    visitable = np.ones((5, 6), dtype=bool)
-    visitable[0, 0] = visitable[2, 3] = visitable[4, 5] = False
-    return make_scenario(visitable, name="small-lake", episode_steps=60)
+    return make_scenario(SMALL_LAKE, name="small-lake", episode_steps=60)
 
 
 def random_trajectories(lake, n):

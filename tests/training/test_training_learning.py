@@ -1,6 +1,7 @@
 """Tiny runs on a 27-cell lake: the trainers must learn, and their targets must be the paper's."""
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -9,18 +10,17 @@ import torch.nn.functional as F
 from training_helpers import small_lake, tiny_config
 
 from asv_agent.evaluation.runner import evaluate_policy
-from asv_agent.policy.dqn import DqnPolicy
 from asv_agent.policy.simple import RandomPolicy
 from asv_agent.training.checkpoint import load_checkpoint
 from asv_agent.training.dqn import DqnLearner, EpsilonGreedy
-from asv_agent.training.run import make_learner, train
+from asv_agent.training.run import greedy_evaluation, make_learner, train
 
 EVAL_EPISODES, EVAL_SEED = 10, 1000
 
 
 def greedy_reward(network, config, scenario) -> float:
-    policy = DqnPolicy(network.eval(), config.state_format, config.algo)
-    return evaluate_policy(scenario, policy, EVAL_EPISODES, EVAL_SEED).metrics.reward.mean()
+    config = dataclasses.replace(config, eval_episodes=EVAL_EPISODES, eval_seed=EVAL_SEED)
+    return greedy_evaluation(network, config, scenario, torch.device("cpu"))["reward"]
 
 
 def random_reward(scenario) -> float:

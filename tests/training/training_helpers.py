@@ -4,15 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from asv_agent.lake.scenario import Scenario
 from asv_agent.training.config import TrainConfig, preset
-from tests.conftest import make_scenario
-
-# 5 × 6 with three land cells (two corners and an island): 27 visitable cells.
-SMALL_LAKE = np.ones((5, 6), dtype=bool)
-SMALL_LAKE[0, 0] = SMALL_LAKE[2, 3] = SMALL_LAKE[4, 5] = False
+from tests.conftest import SMALL_LAKE, make_scenario
 
 
 def small_lake() -> Scenario:
