@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -37,17 +38,27 @@ class Flight:
         records = read_mission_log(logs[-1]).records
         return [r for r in records if name is None or r["event"] == name]
 
-    async def wait_for(self, name: str, count: int = 1, timeout_s: float = 30.0) -> list[dict]:
+    async def wait_for(
+        self,
+        name: str,
+        count: int = 1,
+        timeout_s: float = 30.0,
+        where: Callable[[dict], bool] | None = None,
+        what: str | None = None,
+    ) -> list[dict]:
+        """The `name` events (those of them that `where` accepts), once there are `count`;
+        `what` names them in the failure (`count × 'name' event` if not given)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            found = self.events(name)
+            found = [e for e in self.events(name) if where is None or where(e)]
             if len(found) >= count:
                 return found
             if self.task.done():
                 self.task.result()  # raise what the daemon raised
                 break
             await asyncio.sleep(0.02)
-        raise AssertionError(f"no {count} × {name!r} event within {timeout_s} s")
+        what = what or f"{count} × {name!r} event"
+        raise AssertionError(f"no {what} within {timeout_s} s")
 
     async def result(self, timeout_s: float = 60.0) -> MissionSummary:
         summary, _ = await asyncio.wait_for(self.task, timeout_s)

@@ -32,14 +32,17 @@ def mission_events(tmp_path: Path) -> list[dict]:
     return read_mission_log(logs[0]).records if logs else []
 
 
-def wait_for_visits(tmp_path: Path, count: int, process: subprocess.Popen, timeout_s=60.0):
+def wait_for_events(
+    tmp_path: Path, event: str, count: int, process: subprocess.Popen, timeout_s: float = 60.0
+) -> None:
+    """Until the mission log holds `count` events named `event`; the daemon must not exit."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if sum(e["event"] == "visit" for e in mission_events(tmp_path)) >= count:
+        if sum(e["event"] == event for e in mission_events(tmp_path)) >= count:
             return
-        assert process.poll() is None, "the daemon exited early"
+        assert process.poll() is None, f"the daemon exited before {count} × {event!r}"
         time.sleep(0.05)
-    raise AssertionError(f"fewer than {count} visits after {timeout_s} s")
+    raise AssertionError(f"fewer than {count} × {event!r} after {timeout_s} s")
 
 
 def sample_rows_per_step(tmp_path: Path) -> dict[int, int]:
@@ -55,7 +58,7 @@ def test_sigterm_stops_cleanly_holding_with_everything_flushed(tmp_path):
             daemon = start_daemon(
                 write_daemon_config(tmp_path, port, log_fsync=True, steps=200), out
             )
-            wait_for_visits(tmp_path, 4, daemon)
+            wait_for_events(tmp_path, "visit", 4, daemon)
             daemon.send_signal(signal.SIGTERM)
             assert daemon.wait(timeout=30) == 0
         events = mission_events(tmp_path)
@@ -75,7 +78,7 @@ def test_sigkill_mid_mission_then_restart_resumes_the_same_mission(tmp_path):
     try:
         with open(tmp_path / "daemon.out", "w") as out:
             first = start_daemon(config, out)
-            wait_for_visits(tmp_path, 5, first)
+            wait_for_events(tmp_path, "visit", 5, first)
             os.kill(first.pid, signal.SIGKILL)
             first.wait(timeout=10)
             second = start_daemon(config, out)

@@ -9,16 +9,10 @@ from collections.abc import Callable
 
 async def wait_for_alert(flight, kind: str, timeout_s: float = 30.0) -> dict:
     """The first alert of `kind` in the mission log, once it is there."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        found = [e for e in flight.events("alert") if e["kind"] == kind]
-        if found:
-            return found[0]
-        if flight.task.done():
-            flight.task.result()  # raise what the daemon raised
-            break
-        await asyncio.sleep(0.02)
-    raise AssertionError(f"no {kind!r} alert within {timeout_s} s")
+    found = await flight.wait_for(
+        "alert", timeout_s=timeout_s, where=lambda e: e["kind"] == kind, what=f"{kind!r} alert"
+    )
+    return found[0]
 
 
 async def wait_until(condition: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:

@@ -26,7 +26,7 @@ from asv_agent.sim.modes import Mode
 from asv_agent.sim.telemetry import DEFAULT_INTERVALS_S
 from asv_agent.sim.vehicle import MAX_SPEED_MPS, Vehicle
 from tests.mission.harness import flying, write_daemon_config
-from tests.mission.test_service_process import mission_events, start_daemon
+from tests.mission.test_service_process import mission_events, start_daemon, wait_for_events
 from tests.resilience.checks import (
     assert_log_invariants,
     assert_resilient,
@@ -41,14 +41,6 @@ SPEEDUP = 1000.0  # what start_daemon passes as --time-scale
 SEED = 0
 DATAGRAMS = 6000
 FUZZ_FOR_S = 4.0
-
-
-def wait_for_first_leg(tmp_path, daemon, timeout_s: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not [e for e in mission_events(tmp_path) if e["event"] == "upload"]:
-        assert daemon.poll() is None, "the daemon exited before its first leg"
-        assert time.monotonic() < deadline, "no first leg"
-        time.sleep(0.05)
 
 
 def finish(daemon: subprocess.Popen, vehicle, grace_s: float) -> bool:
@@ -73,7 +65,7 @@ def test_fuzz_on_the_daemons_link_neither_crashes_it_nor_gets_a_wrong_command_se
     try:
         with open(tmp_path / "daemon.out", "w") as out:
             daemon = start_daemon(write_daemon_config(tmp_path, port, steps=steps), out)
-            wait_for_first_leg(tmp_path, daemon)
+            wait_for_events(tmp_path, "upload", 1, daemon)  # the first leg
             fuzz.start().wait(FUZZ_FOR_S + 30)
             completed = finish(daemon, sim.sim, grace_s=15)
     finally:
