@@ -22,8 +22,6 @@ from asv_agent.patrol.metrics import episode_metrics
 from asv_agent.patrol.reward import step_reward
 from asv_agent.replay.recorded import RecordedMission
 
-EARTH_RADIUS_M = 6_371_008.8
-
 
 @dataclass(frozen=True)
 class TrackPoint:
@@ -180,6 +178,9 @@ def sensor_means(track: FlownTrack) -> dict[str, np.ndarray]:
 
 def distance_m(points: tuple[TrackPoint, ...]) -> float:
     """Length of the track along its points (great circle between consecutive ones)."""
+    # The simulator's radius, imported when needed: importing `asv_agent.sim` loads all of it.
+    from asv_agent.sim.geo import EARTH_RADIUS_M
+
     if len(points) < 2:
         return 0.0
     lat = np.radians([p.lat_deg for p in points])
