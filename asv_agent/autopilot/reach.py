@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from asv_agent.autopilot.interface import ReachedEvent, ReachSource
-from asv_agent.autopilot.waypoint import distance_m
+from asv_agent.geodesy import distance_m
 
 
 @dataclass

@@ -131,11 +131,3 @@ def check_position(lat_deg: float, lon_deg: float, what: str) -> None:
         raise ValueError(f"{what} ({lat_deg}, {lon_deg}) is not a finite position")
     if not (-90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
         raise ValueError(f"{what} ({lat_deg}, {lon_deg}) is outside WGS84 degrees")
-
-
-def distance_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
-    """Great-circle (haversine) distance on the WGS84 mean radius."""
-    lat1, lat2 = math.radians(lat1_deg), math.radians(lat2_deg)
-    dlat, dlon = lat2 - lat1, math.radians(lon2_deg - lon1_deg)
-    h = math.sin(dlat / 2) ** 2 + math.cos(lat1) * math.cos(lat2) * math.sin(dlon / 2) ** 2
-    return 2 * 6_371_008.8 * math.asin(min(1.0, math.sqrt(h)))

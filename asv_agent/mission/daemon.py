@@ -28,6 +28,7 @@ from asv_agent.autopilot.interface import (
     Telemetry,
     UploadResult,
 )
+from asv_agent.geodesy import distance_m
 from asv_agent.lake.geofence import Geofence
 from asv_agent.lake.scenario import Scenario
 from asv_agent.mission.clock import MissionClock
@@ -625,7 +626,7 @@ class MissionDaemon:
         now = time.monotonic()
         last = self._last_good_fix
         if last is not None:
-            jump_m = _distance_m(last[0], last[1], telemetry.lat_deg, telemetry.lon_deg)
+            jump_m = distance_m(last[0], last[1], telemetry.lat_deg, telemetry.lon_deg)
             limit_m = (
                 self.mission.max_jump_cells * self.scenario.grid.georef.cell_size_m
                 + MAX_SPEED_MPS * (now - last[2]) * self.time_scale
@@ -648,7 +649,7 @@ class MissionDaemon:
                 continue
             if self._position_trusted(t):
                 return
-            drift_m = _distance_m(anchor.lat_deg, anchor.lon_deg, t.lat_deg, t.lon_deg)
+            drift_m = distance_m(anchor.lat_deg, anchor.lon_deg, t.lat_deg, t.lon_deg)
             if drift_m > self.scenario.grid.georef.cell_size_m:
                 anchor, anchor_time = t, time.monotonic()
             elif time.monotonic() - anchor_time >= settle_s:
@@ -784,11 +785,3 @@ def _config_record(config: DaemonConfig) -> dict:
     record = asdict(config)
     record["data_dir"] = str(config.data_dir)
     return record
-
-
-def _distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
-    """Great-circle distance on a sphere (m): plenty for telling a GPS jump from motion."""
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dp, dl = p2 - p1, math.radians(lon2 - lon1)
-    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
-    return 2 * 6_371_008.8 * math.asin(math.sqrt(min(a, 1.0)))

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from asv_agent.geodesy import EARTH_RADIUS_M
 from asv_agent.lake.scenario import Scenario
 from asv_agent.patrol.history import VisitHistory
 from asv_agent.patrol.metrics import episode_metrics
@@ -178,9 +179,6 @@ def sensor_means(track: FlownTrack) -> dict[str, np.ndarray]:
 
 def distance_m(points: tuple[TrackPoint, ...]) -> float:
     """Length of the track along its points (great circle between consecutive ones)."""
-    # The simulator's radius, imported when needed: importing `asv_agent.sim` loads all of it.
-    from asv_agent.sim.geo import EARTH_RADIUS_M
-
     if len(points) < 2:
         return 0.0
     lat = np.radians([p.lat_deg for p in points])

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-EARTH_RADIUS_M = 6_371_008.8
+from asv_agent.geodesy import EARTH_RADIUS_M
 
 
 @dataclass(frozen=True)

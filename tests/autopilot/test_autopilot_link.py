@@ -19,8 +19,9 @@ from asv_agent.autopilot import (
     ReachSource,
 )
 from asv_agent.autopilot.mavsdk_link import MavsdkLink
-from asv_agent.autopilot.waypoint import MAV_CMD_NAV_LOITER_TIME, distance_m
+from asv_agent.autopilot.waypoint import MAV_CMD_NAV_LOITER_TIME
 from asv_agent.errors import InputError
+from asv_agent.geodesy import distance_m
 from asv_agent.sim import FaultConfig, Flavour, Mode
 from asv_agent.sim.faults import Window
 from asv_agent.sim.geo import LocalFrame

@@ -10,9 +10,9 @@ from asv_agent.autopilot.waypoint import (
     MAV_CMD_NAV_LOITER_TIME,
     MAV_CMD_NAV_WAYPOINT,
     MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    distance_m,
     plan_waypoint,
 )
+from asv_agent.geodesy import distance_m
 
 TARGET = (-25.31, -57.33)
 HOME = (-25.30, -57.35)
