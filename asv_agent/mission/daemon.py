@@ -254,9 +254,6 @@ class MissionDaemon:
         """Upload the best candidate; on a rejection, fall back to the next one."""
         for rank, waypoint in enumerate(record.candidates):
             result = await self._upload(waypoint)
-            while not result.accepted and not self.link.telemetry.connected:
-                # The link went down under the upload: no refusal, the same one once it is back.
-                result = await self._upload(waypoint)
             if result.accepted:
                 self._retry_s = self.mission.retry_initial_s
                 return waypoint, result
@@ -282,28 +279,33 @@ class MissionDaemon:
         return None
 
     async def _upload(self, waypoint: Waypoint) -> UploadResult:
-        if self._stop.is_set():
-            raise MissionStopped
-        await self._wait_for_link()  # nothing is sent into a link known to be down
-        self._on_tick()
-        result = await self.link.upload_waypoint(
-            waypoint.lat_deg,
-            waypoint.lon_deg,
-            loiter_s=self.mission.loiter_s,
-            acceptance_radius_m=self.mission.acceptance_radius_m,
-            timeout_s=self.config.autopilot.command_timeout_s,
-        )
-        self._event(
-            "upload",
-            step=self.step,
-            action=action_name(waypoint.action),
-            target=[waypoint.row, waypoint.col],
-            lat_deg=waypoint.lat_deg,
-            lon_deg=waypoint.lon_deg,
-            accepted=result.accepted,
-            reason=result.reason,
-            final_seq=result.final_seq,
-        )
+        """Upload `waypoint` (logged) and run it. An upload that failed because the link went
+        down under it is no refusal: the same one is sent again once the link is back."""
+        while True:
+            if self._stop.is_set():
+                raise MissionStopped
+            await self._wait_for_link()  # nothing is sent into a link known to be down
+            self._on_tick()
+            result = await self.link.upload_waypoint(
+                waypoint.lat_deg,
+                waypoint.lon_deg,
+                loiter_s=self.mission.loiter_s,
+                acceptance_radius_m=self.mission.acceptance_radius_m,
+                timeout_s=self.config.autopilot.command_timeout_s,
+            )
+            self._event(
+                "upload",
+                step=self.step,
+                action=action_name(waypoint.action),
+                target=[waypoint.row, waypoint.col],
+                lat_deg=waypoint.lat_deg,
+                lon_deg=waypoint.lon_deg,
+                accepted=result.accepted,
+                reason=result.reason,
+                final_seq=result.final_seq,
+            )
+            if result.accepted or self.link.telemetry.connected:
+                break
         if result.accepted:
             await self._engage_auto()
         return result
